@@ -1,0 +1,78 @@
+cmake_minimum_required(VERSION 3.25)
+project(ilc VERSION 0.1.0 LANGUAGES CXX)
+
+set(ILC_TOP_LEVEL OFF)
+if(CMAKE_SOURCE_DIR STREQUAL PROJECT_SOURCE_DIR)
+  set(ILC_TOP_LEVEL ON)
+endif()
+
+option(ILC_BUILD_TESTS "Build the test suite" ${ILC_TOP_LEVEL})
+option(ILC_BUILD_BENCHMARKS "Build the Google Benchmark targets" ${ILC_TOP_LEVEL})
+option(ILC_BUILD_EXAMPLES "Build the examples" ${ILC_TOP_LEVEL})
+option(ILC_BUILD_APP "Build the ilc command-line tool" ${ILC_TOP_LEVEL})
+option(ILC_BUILD_ROBOT "Build the MuJoCo robot experiment" ${ILC_TOP_LEVEL})
+option(ILC_WERROR "Treat warnings as errors" OFF)
+option(ILC_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Threads REQUIRED)
+
+# Warnings and sanitizers for every target of this project (not for consumers).
+add_library(ilc_warnings INTERFACE)
+target_compile_options(ilc_warnings INTERFACE -Wall -Wextra -Wpedantic $<$<BOOL:${ILC_WERROR}>:-Werror>)
+if(ILC_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+file(GLOB ILC_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/*.cpp)
+add_library(ilc ${ILC_SOURCES})
+add_library(ilc::ilc ALIAS ilc)
+target_include_directories(ilc PUBLIC
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(ilc PUBLIC Eigen3::Eigen Threads::Threads PRIVATE $<BUILD_INTERFACE:ilc_warnings>)
+target_compile_features(ilc PUBLIC cxx_std_20)
+set_target_properties(ilc PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+if(ILC_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()
+if(ILC_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()
+if(ILC_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()
+if(ILC_BUILD_ROBOT AND EXISTS ${PROJECT_SOURCE_DIR}/robot/CMakeLists.txt)
+  add_subdirectory(robot)
+endif()
+if(ILC_BUILD_APP AND EXISTS ${PROJECT_SOURCE_DIR}/apps/ilc/CMakeLists.txt)
+  add_subdirectory(apps/ilc)
+endif()
+
+# Install and export so that find_package(ilc) works.
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+install(TARGETS ilc EXPORT ilcTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/ilc DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT ilcTargets NAMESPACE ilc:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/ilc)
+file(WRITE ${PROJECT_BINARY_DIR}/ilcConfig.cmake.in
+  "@PACKAGE_INIT@\ninclude(CMakeFindDependencyMacro)\nfind_dependency(Eigen3 3.4 NO_MODULE)\nfind_dependency(Threads)\ninclude(\"\${CMAKE_CURRENT_LIST_DIR}/ilcTargets.cmake\")\n")
+configure_package_config_file(${PROJECT_BINARY_DIR}/ilcConfig.cmake.in
+  ${PROJECT_BINARY_DIR}/ilcConfig.cmake INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/ilc)
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/ilcConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/ilcConfig.cmake ${PROJECT_BINARY_DIR}/ilcConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/ilc)

@@ -1,0 +1,10 @@
+# Numbered, runnable examples; each is also registered as a test when tests are on.
+file(GLOB ILC_EXAMPLE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/[0-9]*.cpp)
+foreach(src ${ILC_EXAMPLE_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(example_${name} ${src})
+  target_link_libraries(example_${name} PRIVATE ilc::ilc ilc_warnings)
+  if(ILC_BUILD_TESTS)
+    add_test(NAME example_${name} COMMAND example_${name} --quick)
+  endif()
+endforeach()

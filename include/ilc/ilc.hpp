@@ -1,0 +1,12 @@
+// Umbrella header of the ilc library.
+#pragma once
+
+#include "ilc/algorithms.hpp"
+#include "ilc/butterworth.hpp"
+#include "ilc/design.hpp"
+#include "ilc/lifted.hpp"
+#include "ilc/lq.hpp"
+#include "ilc/operators.hpp"
+#include "ilc/simulation.hpp"
+#include "ilc/system.hpp"
+#include "ilc/types.hpp"

@@ -1,0 +1,71 @@
+// The LQ design of Section II-C: the operators that the Kalman-filter ILC algorithms need.
+//
+// With the model G (n x n, lifted), the weights W_z (n x n) and W_u (n x n) of the criterion (7)
+// and the model-error estimate Delta_G (n x n), write M = W_u^-1 G^T W_z and S = I + G M.
+// Then
+//   u_{k+1}  = -M z_hat_{k+1}                                   (12)
+//   z_hat_{k+1} = z_hat_k + S^-1 K_k (y_k - z_hat_k)            (13)
+//   r_Delta,k = |G Delta_G (u_{k+1} - u_k)|^2 / (n-1) + r_Delta_d   (Section III)
+#pragma once
+
+#include "ilc/system.hpp"
+
+#include <memory>
+#include <optional>
+
+namespace ilc {
+
+/// Weights and model-error estimate of the LQ design.
+///   W_z      = zeta * I           unless W_z is given
+///   W_u^-1   = H H^T (H lifted)   unless W_u_inv is given; I when neither is given
+///   Delta_G  = delta_g * I        unless Delta_G is given
+struct LqWeights {
+  double zeta = 1.0;
+  std::optional<Matrix> W_z;
+  std::optional<TransferFunction> H;
+  std::optional<Matrix> W_u_inv;
+  double delta_g = 0.0;
+  std::optional<Matrix> Delta_G;
+
+  /// Filter-based: no explicit matrix given, so the O(n) backend applies.
+  bool filter_based() const { return !W_z && !W_u_inv && !Delta_G; }
+  /// Throws InvalidArgument naming the bad parameter (zeta <= 0, non-finite, wrong size, ...).
+  void validate(Eigen::Index n) const;
+};
+
+enum class Backend { automatic, dense, structured };
+
+/// The precomputed operators of one LQ design over n samples. Immutable once built; safe to
+/// share between threads.
+class LqOperator {
+ public:
+  virtual ~LqOperator() = default;
+  virtual Eigen::Index samples() const = 0;
+  virtual Backend backend() const = 0;
+  /// G x.
+  virtual Vector apply_G(const Vector& x) const = 0;
+  /// -M z = -W_u^-1 G^T W_z z, the input of (12).
+  virtual Vector control(const Vector& z_hat) const = 0;
+  /// S^-1 v = (I + G W_u^-1 G^T W_z)^-1 v, the solve in (13).
+  virtual Vector solve_S(const Vector& v) const = 0;
+  /// du^T Delta_G^T G^T G Delta_G du = |G Delta_G du|^2.
+  virtual double model_error_energy(const Vector& du) const = 0;
+};
+
+using LqOperatorPtr = std::shared_ptr<const LqOperator>;
+
+/// Dense reference backend: G, M and an LU factorisation of S formed once (O(n^3)); each
+/// product or solve afterwards costs O(n^2).
+LqOperatorPtr make_dense_lq(const Matrix& G, const LqWeights& weights);
+LqOperatorPtr make_dense_lq(const TransferFunction& G, const LqWeights& weights, Eigen::Index n);
+
+/// O(n) backend for filter-based weights (see docs/structured-backend.md). Throws
+/// InvalidArgument when the weights are not filter-based.
+LqOperatorPtr make_structured_lq(const TransferFunction& G, const LqWeights& weights,
+                                 Eigen::Index n);
+
+/// automatic: structured for filter-based weights, dense otherwise.
+LqOperatorPtr make_lq(const TransferFunction& G, const LqWeights& weights, Eigen::Index n,
+                      Backend backend = Backend::automatic);
+
+}  // namespace ilc
