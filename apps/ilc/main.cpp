@@ -1,0 +1,115 @@
+// ilc: iterative learning control between the trials of a real machine. A thin shell: the
+// commands live in src/commands.cpp, the mathematics in the ilc library.
+#include "commands.hpp"
+#include "errors.hpp"
+
+#include <CLI/CLI.hpp>
+
+#include <iostream>
+
+using namespace ilc::app;
+
+int main(int argc, char** argv) {
+  CLI::App app{"ilc: iterative learning control for repeated trials on a real machine (Norrlof 2002).\n"
+               "Between two trials, `ilc update` reads the measured output of the trial just run and writes\n"
+               "the input for the next one; the learning state and the history live in one SQLite store."};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "ilc " ILC_APP_VERSION);
+  app.footer("Exit status: 0 success, 2 bad input (a file, a job key, an option), 1 any other failure.\n"
+             "See docs/cli.md and docs/job-file.md.");
+
+  InitOptions init;
+  auto* c_init = app.add_subcommand("init", "Validate a job file, create the store and write u0");
+  c_init->add_option("job", init.job, "The job file (YAML, docs/job-file.md)")->required();
+  c_init->add_option("--store", init.store, "The store to create (SQLite file)")->required();
+  c_init->add_option("--out", init.out, "Where to write u0 (CSV, one column per axis)")->required();
+
+  UpdateOptions update;
+  auto* c_update = app.add_subcommand(
+      "update", "Record the trial just run and write the input for the next one (all axes in one transaction)");
+  c_update->add_option("--store", update.store, "The store")->required();
+  c_update->add_option("--measured", update.measured, "The measured output y_k of the trial (CSV)")->required();
+  c_update->add_option("--out", update.out, "Where to write u_{k+1} (CSV, written atomically)")->required();
+  c_update->add_option("--applied", update.applied,
+                       "The input actually applied in the trial (CSV); default: the one ilc wrote last");
+  c_update->add_flag("--force", update.force,
+                     "Record the data as a new trial even when they equal the last recorded trial's");
+  c_update->add_flag("--strict", update.strict, "Refuse (exit 1, nothing recorded) instead of clipping at u_max/du_max");
+
+  HistoryOptions history;
+  auto* c_history = app.add_subcommand("history", "One row per trial and axis: iteration, axis, kappa, p, r_delta, norms");
+  c_history->add_option("--store", history.store, "The store")->required();
+  c_history->add_flag("--json", history.json,
+                      "A JSON list of {iteration, axis, kappa, p, r_delta, norm_inf, norm_2} for the active trials");
+
+  ExportOptions exp;
+  auto* c_export = app.add_subcommand("export", "Write the signals of one trial as CSV files into a directory");
+  c_export->add_option("--store", exp.store, "The store")->required();
+  c_export->add_option("--iteration", exp.iteration, "The trial k (from 0)")->required();
+  c_export->add_option("--out", exp.dir, "The directory (created if missing)")->required();
+
+  RollbackOptions rollback;
+  auto* c_rollback = app.add_subcommand(
+      "rollback", "Continue learning from the state after trial K; later trials stay in the history, abandoned");
+  c_rollback->add_option("--store", rollback.store, "The store")->required();
+  c_rollback->add_option("--to", rollback.to, "The trial K to continue from (-1: start again from u0)")->required();
+  c_rollback->add_option("--out", rollback.out, "Also write u_{K+1}, the input for the next trial (CSV)");
+
+  DesignOptions design;
+  double r_delta_d = 0.0, kappa_inf = 0.0;
+  auto* c_design = app.add_subcommand("design", "Steady state of the Kalman gain recursion (Section III, eq. 17)");
+  c_design->add_option("--r-n", design.r_n, "Variance of the measurement noise r_n")->required();
+  auto* o_rdd = c_design->add_option("--r-delta-d", r_delta_d, "Variance r_Delta_d: prints p_inf and kappa_inf");
+  auto* o_kinf = c_design->add_option("--kappa-inf", kappa_inf, "Desired kappa_inf in (0, 1): prints the r_delta_d giving it");
+  o_rdd->excludes(o_kinf);
+  c_design->add_flag("--json", design.json, "Print a JSON object");
+
+  ExperimentCommandOptions experiment;
+  CLI::App* c_experiment = nullptr;
+  if (have_experiment()) {
+    c_experiment = app.add_subcommand("experiment", "Run the simulated ABB IRB1400 experiment (MuJoCo) and write its report");
+    c_experiment->add_option("--out", experiment.out_dir, "Output directory")->capture_default_str();
+    c_experiment->add_option("--robot", experiment.robot_model, "Robot model (MJCF XML); default: the embedded model");
+    c_experiment->add_option("--iterations", experiment.iterations, "Number of trials")->capture_default_str();
+    c_experiment->add_option("--seed", experiment.seed, "Random seed")->capture_default_str();
+    c_experiment->add_flag("--paper-models", experiment.paper_models, "Use the paper's identified models");
+  }
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e, std::cout, std::cerr);
+    return exit_bad_input;
+  }
+
+  try {
+    if (c_init->parsed()) return run_init(init, std::cout, std::cerr);
+    if (c_update->parsed()) return run_update(update, std::cout, std::cerr);
+    if (c_history->parsed()) return run_history(history, std::cout, std::cerr);
+    if (c_export->parsed()) return run_export(exp, std::cout, std::cerr);
+    if (c_rollback->parsed()) return run_rollback(rollback, std::cout, std::cerr);
+    if (c_design->parsed()) {
+      if (o_rdd->count() == 0 && o_kinf->count() == 0) {
+        std::cerr << "ilc design: expected --r-delta-d Y (prints p_inf, kappa_inf) or --kappa-inf K (prints r_delta_d)\n";
+        return exit_bad_input;
+      }
+      if (o_rdd->count()) design.r_delta_d = r_delta_d;
+      if (o_kinf->count()) design.kappa_inf = kappa_inf;
+      return run_design(design, std::cout, std::cerr);
+    }
+    if (c_experiment && c_experiment->parsed()) return run_experiment(experiment, std::cout, std::cerr);
+  } catch (const InputError& e) {
+    std::cerr << "ilc: error: " << e.what() << "\n";
+    return exit_bad_input;
+  } catch (const std::exception& e) {
+    std::cerr << "ilc: error: " << e.what() << "\n";
+    return exit_failure;
+  }
+  return exit_failure;
+}

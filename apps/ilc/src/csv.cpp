@@ -1,0 +1,223 @@
+#include "csv.hpp"
+
+#include "errors.hpp"
+#include "files.hpp"
+#include "numbers.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <cstring>
+
+namespace ilc::app {
+namespace {
+
+bool is_blank(char c) { return c == ' ' || c == '\t'; }
+
+std::string_view trim(std::string_view s) {
+  while (!s.empty() && (is_blank(s.front()) || s.front() == '\r')) s.remove_prefix(1);
+  while (!s.empty() && (is_blank(s.back()) || s.back() == '\r')) s.remove_suffix(1);
+  return s;
+}
+
+std::string join(const std::vector<std::string>& names) {
+  std::string out;
+  for (const auto& n : names) {
+    if (!out.empty()) out += ", ";
+    out += n;
+  }
+  return out;
+}
+
+std::string shown(std::string_view s) {
+  constexpr std::size_t max_len = 40;
+  std::string out(s.substr(0, max_len));
+  if (s.size() > max_len) out += "...";
+  return "'" + out + "'";
+}
+
+// Column of position p within the line starting at line_start (1-based).
+std::size_t column_of(const char* line_start, const char* p) {
+  return static_cast<std::size_t>(p - line_start) + 1;
+}
+
+}  // namespace
+
+std::vector<Eigen::VectorXd> parse_signals(std::string_view text, const std::string& source,
+                                           const std::vector<std::string>& axes, Eigen::Index n,
+                                           bool all_required) {
+  auto where = [&](std::size_t line, std::size_t col) {
+    return source + ":" + std::to_string(line) + ":" + std::to_string(col) + ": ";
+  };
+  const std::string expected_header = "a header line naming the columns (" + join(axes) + ")";
+  // A UTF-8 byte order mark is tolerated (spreadsheets write one).
+  if (text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);
+  if (trim(text).empty() || text.find_first_not_of(" \t\r\n") == std::string_view::npos)
+    throw InputError(source + ":1:1: empty file, expected " + expected_header + " and " +
+                     std::to_string(n) + " rows of numbers");
+
+  const char* const begin = text.data();
+  const char* const end = begin + text.size();
+  const char* p = begin;
+  std::size_t line = 1;
+
+  // Header.
+  const char* eol = static_cast<const char*>(std::memchr(p, '\n', static_cast<std::size_t>(end - p)));
+  if (!eol) eol = end;
+  std::string_view header(p, static_cast<std::size_t>(eol - p));
+  std::vector<int> column_axis;  // per CSV column: axis index, -1 for time
+  std::vector<bool> seen(axes.size(), false);
+  {
+    std::size_t pos = 0;
+    std::size_t col_index = 0;
+    while (true) {
+      std::size_t comma = header.find(',', pos);
+      std::string_view raw = header.substr(pos, comma == std::string_view::npos ? std::string_view::npos : comma - pos);
+      std::string_view name = trim(raw);
+      if (name.size() >= 2 && name.front() == '"' && name.back() == '"') name = name.substr(1, name.size() - 2);
+      const std::size_t col = pos + 1 + static_cast<std::size_t>(raw.find_first_not_of(" \t") == std::string_view::npos ? 0 : raw.find_first_not_of(" \t"));
+      if (parse_number(name))
+        throw InputError(where(1, col) + "missing header: found the number " + shown(name) +
+                         ", expected " + expected_header);
+      if (name.empty())
+        throw InputError(where(1, col) + "empty column name in the header, expected " + expected_header);
+      int axis = -2;
+      if (name == "time" && col_index == 0) {
+        axis = -1;
+      } else {
+        for (std::size_t a = 0; a < axes.size(); ++a)
+          if (axes[a] == name) axis = static_cast<int>(a);
+        if (axis == -2) {
+          if (name == "time")
+            throw InputError(where(1, col) + "column 'time' must be the first column");
+          throw InputError(where(1, col) + "unknown column " + shown(name) +
+                           ", expected one of the job's axes (" + join(axes) + ")");
+        }
+        if (seen[static_cast<std::size_t>(axis)])
+          throw InputError(where(1, col) + "column " + shown(name) + " appears twice");
+        seen[static_cast<std::size_t>(axis)] = true;
+      }
+      column_axis.push_back(axis);
+      ++col_index;
+      if (comma == std::string_view::npos) break;
+      pos = comma + 1;
+    }
+    for (std::size_t a = 0; a < axes.size(); ++a)
+      if (!seen[a] && all_required)
+        throw InputError(where(1, 1) + "missing column '" + axes[a] + "' for axis " + axes[a] +
+                         ", expected " + expected_header);
+  }
+
+  std::vector<Eigen::VectorXd> out(axes.size());
+  for (std::size_t a = 0; a < axes.size(); ++a)
+    if (seen[a]) out[a].resize(n);
+  std::vector<double*> dest(column_axis.size(), nullptr);
+  for (std::size_t c = 0; c < column_axis.size(); ++c)
+    if (column_axis[c] >= 0) dest[c] = out[static_cast<std::size_t>(column_axis[c])].data();
+  const std::size_t ncols = column_axis.size();
+
+  p = eol < end ? eol + 1 : end;
+  Eigen::Index row = 0;
+  while (p < end) {
+    ++line;
+    eol = static_cast<const char*>(std::memchr(p, '\n', static_cast<std::size_t>(end - p)));
+    if (!eol) eol = end;
+    const char* line_start = p;
+    const char* line_end = eol;
+    if (line_end > line_start && line_end[-1] == '\r') --line_end;
+    // Blank lines are allowed only at the end of the file.
+    const char* q = line_start;
+    while (q < line_end && is_blank(*q)) ++q;
+    if (q == line_end) {
+      const char* rest = eol;
+      while (rest < end && (*rest == '\n' || *rest == '\r' || is_blank(*rest))) ++rest;
+      if (rest == end) break;
+      throw InputError(where(line, 1) + "blank line, expected " + std::to_string(ncols) +
+                       " comma-separated numbers");
+    }
+    if (row == n)
+      throw InputError(where(line, 1) + "more than " + std::to_string(n) +
+                       " data rows, expected exactly " + std::to_string(n) + " (samples in the job)");
+    std::size_t c = 0;
+    const char* f = line_start;
+    while (true) {
+      const char* fe = f;
+      while (fe < line_end && *fe != ',') ++fe;
+      if (c >= ncols)
+        throw InputError(where(line, column_of(line_start, f)) + "more than " + std::to_string(ncols) +
+                         " fields, expected " + std::to_string(ncols) + " as in the header");
+      const char* a = f;
+      const char* b = fe;
+      while (a < b && is_blank(*a)) ++a;
+      while (b > a && is_blank(b[-1])) --b;
+      if (a < b && *a == '+') ++a;
+      double v = 0.0;
+      auto res = std::from_chars(a, b, v);
+      if (a == b)
+        throw InputError(where(line, column_of(line_start, f)) + "empty field, expected a number");
+      if (res.ec == std::errc::result_out_of_range || (res.ec == std::errc() && res.ptr == b && !std::isfinite(v)))
+        throw InputError(where(line, column_of(line_start, a)) + "value " +
+                         shown(std::string_view(a, static_cast<std::size_t>(b - a))) +
+                         " is not finite, expected a finite number");
+      if (res.ec != std::errc() || res.ptr != b)
+        throw InputError(where(line, column_of(line_start, a)) + shown(std::string_view(a, static_cast<std::size_t>(b - a))) +
+                         " is not a number, expected a decimal number");
+      if (dest[c]) dest[c][row] = v;
+      ++c;
+      if (fe == line_end) break;
+      f = fe + 1;
+    }
+    if (c < ncols)
+      throw InputError(where(line, column_of(line_start, line_end) ) + std::to_string(c) +
+                       " fields, expected " + std::to_string(ncols) + " as in the header");
+    ++row;
+    p = eol < end ? eol + 1 : end;
+  }
+  if (row < n)
+    throw InputError(where(line, 1) + std::to_string(row) + " data rows, expected " +
+                     std::to_string(n) + " (samples in the job)");
+  return out;
+}
+
+std::vector<Eigen::VectorXd> read_signals(const std::filesystem::path& path,
+                                          const std::vector<std::string>& axes, Eigen::Index n,
+                                          bool all_required) {
+  return parse_signals(read_file(path), path.string(), axes, n, all_required);
+}
+
+std::string format_signals(const std::vector<std::string>& axes,
+                           const std::vector<Eigen::VectorXd>& columns,
+                           std::optional<double> sample_time) {
+  std::string out;
+  const Eigen::Index n = columns.empty() ? 0 : columns.front().size();
+  out.reserve(static_cast<std::size_t>(n) * (columns.size() + (sample_time ? 1 : 0)) * 24 + 64);
+  if (sample_time) out += "time";
+  for (std::size_t a = 0; a < axes.size(); ++a) {
+    if (a > 0 || sample_time) out += ',';
+    out += axes[a];
+  }
+  out += '\n';
+  char buf[32];
+  for (Eigen::Index t = 0; t < n; ++t) {
+    bool first = true;
+    if (sample_time) {
+      auto r = std::to_chars(buf, buf + sizeof buf, static_cast<double>(t) * *sample_time);
+      out.append(buf, r.ptr);
+      first = false;
+    }
+    for (const auto& col : columns) {
+      if (!first) out += ',';
+      first = false;
+      auto r = std::to_chars(buf, buf + sizeof buf, col[t]);
+      out.append(buf, r.ptr);
+    }
+    out += '\n';
+  }
+  return out;
+}
+
+void write_signals(const std::filesystem::path& path, const std::vector<std::string>& axes,
+                   const std::vector<Eigen::VectorXd>& columns, std::optional<double> sample_time) {
+  write_file_atomic(path, format_signals(axes, columns, sample_time));
+}
+
+}  // namespace ilc::app

@@ -1,0 +1,40 @@
+// Signal files: CSV with a header line naming the axes, then n rows of numbers. A leading
+// `time` column is allowed and ignored on reading.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace ilc::app {
+
+/// Parses CSV text holding one column per axis (any order, each at most once, an optional
+/// leading `time` column) and exactly n data rows. Returns the columns in the order of `axes`.
+/// With all_required, every axis must have its column; otherwise absent columns come back as
+/// empty vectors. Throws InputError "<source>:<line>:<column>: <what was wrong>, expected <what>".
+std::vector<Eigen::VectorXd> parse_signals(std::string_view text, const std::string& source,
+                                           const std::vector<std::string>& axes, Eigen::Index n,
+                                           bool all_required = true);
+
+/// Reads and parses a signal file.
+std::vector<Eigen::VectorXd> read_signals(const std::filesystem::path& path,
+                                          const std::vector<std::string>& axes, Eigen::Index n,
+                                          bool all_required = true);
+
+/// The CSV text of the given columns (all of one length). With sample_time, a leading `time`
+/// column t * sample_time is written. Numbers are in shortest round-trip form, so that reading
+/// the file back gives the same doubles bit for bit.
+std::string format_signals(const std::vector<std::string>& axes,
+                           const std::vector<Eigen::VectorXd>& columns,
+                           std::optional<double> sample_time = std::nullopt);
+
+/// format_signals written atomically (files.hpp).
+void write_signals(const std::filesystem::path& path, const std::vector<std::string>& axes,
+                   const std::vector<Eigen::VectorXd>& columns,
+                   std::optional<double> sample_time = std::nullopt);
+
+}  // namespace ilc::app

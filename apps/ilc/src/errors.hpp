@@ -1,0 +1,27 @@
+// Errors of the ilc tool and the exit statuses they map to.
+#pragma once
+
+#include <stdexcept>
+#include <string>
+
+namespace ilc::app {
+
+/// Bad input from the user (a file, a job key, a command-line value): exit status 2. The
+/// message is one line naming the file, the line and column or the key, the bad value and what
+/// was expected.
+class InputError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Any other failure (I/O, SQLite, a refused update under --strict): exit status 1.
+class Failure : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+inline constexpr int exit_ok = 0;
+inline constexpr int exit_failure = 1;
+inline constexpr int exit_bad_input = 2;
+
+}  // namespace ilc::app

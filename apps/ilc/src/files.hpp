@@ -1,0 +1,21 @@
+// Whole-file reading and crash-safe (atomic) file writing.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <string_view>
+
+namespace ilc::app {
+
+/// The contents of a file. Throws InputError when it cannot be opened (missing, a directory).
+std::string read_file(const std::filesystem::path& path);
+
+/// Writes contents to path atomically: a temporary file in the same directory is written,
+/// fsync'ed and renamed over path, then the directory is fsync'ed. A reader (or a crash) sees
+/// the old file or the complete new one, never a part. Throws Failure on I/O errors.
+void write_file_atomic(const std::filesystem::path& path, std::string_view contents);
+
+/// fsync of a directory, so that a rename or a new entry in it survives a power loss.
+void sync_directory(const std::filesystem::path& dir);
+
+}  // namespace ilc::app

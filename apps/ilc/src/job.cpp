@@ -1,0 +1,360 @@
+#include "job.hpp"
+
+#include "errors.hpp"
+#include "numbers.hpp"
+
+#include <ilc/butterworth.hpp>
+#include <ilc/operators.hpp>
+#include <ilc/system.hpp>
+#include <ilc/types.hpp>
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <set>
+
+namespace ilc::app {
+namespace {
+
+// Keys and where they apply (docs/job-file.md).
+const std::vector<std::string> top_keys = {"samples", "sample_time", "time_column", "diverge_after", "axes"};
+const std::vector<std::string> common_axis_keys = {"name", "reference", "algorithm", "u_max", "du_max", "diverge_after"};
+const std::vector<std::string> kalman_keys = {"model", "zeta", "weight_filter", "p0", "r_n", "r_delta_d", "delta_g", "backend"};
+const std::vector<std::string> fixed_keys = {"kappa"};
+const std::vector<std::string> traditional_keys = {"q_filter", "l_filter"};
+const std::vector<std::string> model_keys = {"num", "den"};
+const std::vector<std::string> filter_keys = {"order", "cutoff"};
+const std::vector<std::string> l_filter_keys = {"gain", "shift"};
+
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) prev[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    cur[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      std::size_t sub = prev[j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1);
+      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, sub});
+    }
+    std::swap(prev, cur);
+  }
+  return prev[b.size()];
+}
+
+std::string list(const std::vector<std::string>& keys) {
+  std::string out;
+  for (const auto& k : keys) out += (out.empty() ? "" : ", ") + k;
+  return out;
+}
+
+int line_of(const YAML::Node& node) { return node.Mark().line + 1; }
+
+class Reader {
+ public:
+  explicit Reader(std::string source) : source_(std::move(source)) {}
+
+  [[noreturn]] void fail(int line, const std::string& key, const std::string& message) const {
+    std::string where = source_ + ":" + std::to_string(line) + ": ";
+    throw InputError(where + (key.empty() ? "" : key + ": ") + message);
+  }
+  [[noreturn]] void fail(const YAML::Node& node, const std::string& key, const std::string& message) const {
+    fail(line_of(node), key, message);
+  }
+
+  std::string shown(const YAML::Node& node) const {
+    if (node.IsScalar()) return "'" + node.Scalar() + "'";
+    if (node.IsSequence()) return "a list";
+    if (node.IsMap()) return "a mapping";
+    return "nothing";
+  }
+
+  /// Checks a mapping's keys: each known, each once, and applicable (allowed).
+  void check_keys(const YAML::Node& map, const std::string& path, const std::vector<std::string>& allowed,
+                  const std::vector<std::string>& known, const std::string& why_not) const {
+    std::set<std::string> seen;
+    for (auto it = map.begin(); it != map.end(); ++it) {
+      const YAML::Node key = it->first;
+      const std::string k = key.IsScalar() ? key.Scalar() : std::string();
+      const std::string full = path.empty() ? k : path + "." + k;
+      if (!key.IsScalar()) fail(key, path, "a key must be a plain name");
+      if (!seen.insert(k).second) fail(key, full, "key given twice, expected each key once");
+      if (std::find(allowed.begin(), allowed.end(), k) != allowed.end()) continue;
+      if (std::find(known.begin(), known.end(), k) != known.end()) fail(key, full, why_not_for(k, why_not));
+      std::string best;
+      std::size_t best_d = 3;
+      for (const auto& cand : known) {
+        std::size_t d = edit_distance(k, cand);
+        if (d < best_d) best_d = d, best = cand;
+      }
+      std::string msg = "unknown key '" + k + "'";
+      if (!best.empty()) msg += " (did you mean '" + best + "'?)";
+      msg += ", expected one of: " + list(allowed);
+      fail(key, full, msg);
+    }
+  }
+
+  std::string why_not_for(const std::string& key, const std::string& algorithm) const {
+    if (std::find(fixed_keys.begin(), fixed_keys.end(), key) != fixed_keys.end())
+      return "key '" + key + "' applies only to algorithm fixed_gain, this axis uses " + algorithm;
+    if (std::find(traditional_keys.begin(), traditional_keys.end(), key) != traditional_keys.end())
+      return "key '" + key + "' applies only to algorithm traditional, this axis uses " + algorithm;
+    return "key '" + key + "' applies only to the Kalman-filter algorithms (adaptive, fixed_gain, kalman), this axis uses " + algorithm;
+  }
+
+  double number(const YAML::Node& node, const std::string& key) const {
+    if (!node.IsScalar()) fail(node, key, "got " + shown(node) + ", expected a number");
+    auto v = parse_number(node.Scalar());
+    if (!v) fail(node, key, "'" + node.Scalar() + "' is not a number, expected a number");
+    if (!std::isfinite(*v)) fail(node, key, "'" + node.Scalar() + "' is not finite, expected a finite number");
+    return *v;
+  }
+
+  double number_in(const YAML::Node& node, const std::string& key, double lo, bool lo_open,
+                   double hi, bool hi_open, const std::string& expected) const {
+    double v = number(node, key);
+    bool ok = (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
+    if (!ok) fail(node, key, "value " + node.Scalar() + " is out of range, expected " + expected);
+    return v;
+  }
+
+  long long integer(const YAML::Node& node, const std::string& key) const {
+    if (!node.IsScalar()) fail(node, key, "got " + shown(node) + ", expected an integer");
+    auto v = parse_integer(node.Scalar());
+    if (!v) fail(node, key, "'" + node.Scalar() + "' is not an integer, expected an integer");
+    return *v;
+  }
+
+  std::string text(const YAML::Node& node, const std::string& key) const {
+    if (!node.IsScalar() || node.Scalar().empty()) fail(node, key, "got " + shown(node) + ", expected a text value");
+    return node.Scalar();
+  }
+
+  bool boolean(const YAML::Node& node, const std::string& key) const {
+    if (node.IsScalar()) {
+      const std::string& s = node.Scalar();
+      if (s == "true" || s == "yes" || s == "on") return true;
+      if (s == "false" || s == "no" || s == "off") return false;
+    }
+    fail(node, key, "got " + shown(node) + ", expected true or false");
+  }
+
+  std::vector<double> numbers(const YAML::Node& node, const std::string& key) const {
+    if (!node.IsSequence() || node.size() == 0)
+      fail(node, key, "got " + shown(node) + ", expected a non-empty list of numbers like [1.0, -0.9]");
+    std::vector<double> out;
+    for (std::size_t i = 0; i < node.size(); ++i) out.push_back(number(node[i], key + "[" + std::to_string(i) + "]"));
+    return out;
+  }
+
+  void require_map(const YAML::Node& node, const std::string& key, const std::string& example) const {
+    if (!node.IsMap()) fail(node, key, "got " + shown(node) + ", expected a mapping like " + example);
+  }
+
+  FilterSpec filter(const YAML::Node& node, const std::string& key) const {
+    require_map(node, key, "{order: 2, cutoff: 0.2}");
+    check_keys(node, key, filter_keys, filter_keys, "");
+    FilterSpec f;
+    if (!node["order"]) fail(node, key, "missing key 'order', expected the Butterworth order 1..8");
+    if (!node["cutoff"]) fail(node, key, "missing key 'cutoff', expected a fraction of Nyquist in (0, 1)");
+    long long order = integer(node["order"], key + ".order");
+    if (order < 1 || order > 8) fail(node["order"], key + ".order", "value " + node["order"].Scalar() + " is out of range, expected an integer 1..8");
+    f.order = static_cast<int>(order);
+    f.cutoff = number_in(node["cutoff"], key + ".cutoff", 0.0, true, 1.0, true, "a fraction of Nyquist in (0, 1)");
+    return f;
+  }
+
+ private:
+  std::string source_;
+};
+
+AlgorithmKind parse_algorithm(const Reader& r, const YAML::Node& node, const std::string& key) {
+  const std::string s = r.text(node, key);
+  if (s == "adaptive") return AlgorithmKind::adaptive;
+  if (s == "fixed_gain") return AlgorithmKind::fixed_gain;
+  if (s == "kalman") return AlgorithmKind::kalman;
+  if (s == "traditional") return AlgorithmKind::traditional;
+  r.fail(node, key, "unknown algorithm '" + s + "', expected adaptive, fixed_gain, kalman or traditional");
+}
+
+ilc::Backend parse_backend(const Reader& r, const YAML::Node& node, const std::string& key) {
+  const std::string s = r.text(node, key);
+  if (s == "auto") return ilc::Backend::automatic;
+  if (s == "dense") return ilc::Backend::dense;
+  if (s == "structured") return ilc::Backend::structured;
+  r.fail(node, key, "unknown backend '" + s + "', expected auto, dense or structured");
+}
+
+bool valid_name(const std::string& s) {
+  if (s.empty() || s == "time") return false;
+  return std::all_of(s.begin(), s.end(), [](char c) {
+    return c != ',' && c != '"' && c != '\'' && c != ' ' && c != '\t' && static_cast<unsigned char>(c) >= 0x20;
+  });
+}
+
+}  // namespace
+
+std::string_view to_string(AlgorithmKind kind) {
+  switch (kind) {
+    case AlgorithmKind::adaptive: return "adaptive";
+    case AlgorithmKind::fixed_gain: return "fixed_gain";
+    case AlgorithmKind::kalman: return "kalman";
+    case AlgorithmKind::traditional: return "traditional";
+  }
+  return "?";
+}
+
+std::vector<std::string> Job::axis_names() const {
+  std::vector<std::string> out;
+  for (const auto& a : axes) out.push_back(a.name);
+  return out;
+}
+
+Job parse_job(const std::string& yaml_text, const std::string& source) {
+  Reader r(source);
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml_text);
+  } catch (const YAML::Exception& e) {
+    throw InputError(source + ":" + std::to_string(e.mark.line + 1) + ":" + std::to_string(e.mark.column + 1) +
+                     ": YAML syntax error: " + e.msg);
+  }
+  if (!root.IsDefined() || root.IsNull())
+    throw InputError(source + ":1: empty job file, expected a mapping with keys samples, axes");
+  if (!root.IsMap()) r.fail(root, "", "got " + r.shown(root) + ", expected a mapping with keys samples, axes");
+  r.check_keys(root, "", top_keys, top_keys, "");
+
+  Job job;
+  job.source = source;
+  if (!root["samples"]) r.fail(root, "samples", "missing key, expected the number of samples per trial (an integer >= 2)");
+  {
+    const YAML::Node s = root["samples"];
+    long long n = r.integer(s, "samples");
+    if (n < 2) r.fail(s, "samples", "value " + s.Scalar() + " is out of range, expected an integer >= 2");
+    if (n > 100'000'000) r.fail(s, "samples", "value " + s.Scalar() + " is out of range, expected at most 100000000");
+    job.samples = static_cast<long>(n);
+  }
+  if (root["sample_time"])
+    job.sample_time = r.number_in(root["sample_time"], "sample_time", 0.0, true, HUGE_VAL, false, "a time in seconds > 0");
+  if (root["time_column"]) {
+    job.time_column = r.boolean(root["time_column"], "time_column");
+    if (job.time_column && !job.sample_time)
+      r.fail(root["time_column"], "time_column", "needs sample_time, expected sample_time to be given too");
+  }
+  int diverge_default = 3;
+  if (root["diverge_after"]) {
+    long long d = r.integer(root["diverge_after"], "diverge_after");
+    if (d < 1 || d > 1'000'000) r.fail(root["diverge_after"], "diverge_after", "value " + root["diverge_after"].Scalar() + " is out of range, expected an integer >= 1");
+    diverge_default = static_cast<int>(d);
+  }
+  if (!root["axes"]) r.fail(root, "axes", "missing key, expected a list of axes");
+  const YAML::Node axes = root["axes"];
+  if (!axes.IsSequence() || axes.size() == 0) r.fail(axes, "axes", "got " + r.shown(axes) + ", expected a non-empty list of axes");
+
+  std::vector<std::string> all_axis_keys = common_axis_keys;
+  for (const auto* v : {&kalman_keys, &fixed_keys, &traditional_keys}) all_axis_keys.insert(all_axis_keys.end(), v->begin(), v->end());
+
+  for (std::size_t i = 0; i < axes.size(); ++i) {
+    const YAML::Node ax = axes[i];
+    const std::string path = "axes[" + std::to_string(i) + "]";
+    r.require_map(ax, path, "{name: joint1, model: {num: [0, 0.1], den: [1, -0.9]}}");
+    AxisSpec a;
+    a.line = line_of(ax);
+    a.diverge_after = diverge_default;
+    if (!ax["name"]) r.fail(ax, path, "missing key 'name', expected the axis name (its CSV column)");
+    a.name = r.text(ax["name"], path + ".name");
+    if (!valid_name(a.name))
+      r.fail(ax["name"], path + ".name", "'" + a.name + "' is not a valid column name, expected a name without commas, quotes or spaces, other than 'time'");
+    for (const auto& other : job.axes)
+      if (other.name == a.name) r.fail(ax["name"], path + ".name", "axis name '" + a.name + "' used twice, expected unique names");
+    a.label = path + " (" + a.name + ")";
+    if (ax["algorithm"]) a.algorithm = parse_algorithm(r, ax["algorithm"], path + ".algorithm");
+
+    std::vector<std::string> allowed = common_axis_keys;
+    const bool kalman_family = a.algorithm != AlgorithmKind::traditional;
+    if (kalman_family) allowed.insert(allowed.end(), kalman_keys.begin(), kalman_keys.end());
+    if (a.algorithm == AlgorithmKind::fixed_gain) allowed.insert(allowed.end(), fixed_keys.begin(), fixed_keys.end());
+    if (!kalman_family) allowed.insert(allowed.end(), traditional_keys.begin(), traditional_keys.end());
+    r.check_keys(ax, path, allowed, all_axis_keys, std::string(to_string(a.algorithm)));
+    for (auto it = ax.begin(); it != ax.end(); ++it) a.key_lines[it->first.Scalar()] = line_of(it->first);
+
+    if (ax["reference"]) a.reference = r.text(ax["reference"], path + ".reference");
+    if (kalman_family) {
+      const std::string mk = path + ".model";
+      if (!ax["model"]) r.fail(ax, mk, "missing key 'model', expected G(q) as {num: [...], den: [...]} in powers of q^-1");
+      const YAML::Node m = ax["model"];
+      r.require_map(m, mk, "{num: [0.0, 0.1], den: [1.0, -0.9]}");
+      r.check_keys(m, mk, model_keys, model_keys, "");
+      if (!m["num"]) r.fail(m, mk + ".num", "missing key, expected the numerator coefficients in powers of q^-1");
+      a.num = r.numbers(m["num"], mk + ".num");
+      if (m["den"]) a.den = r.numbers(m["den"], mk + ".den");
+      else a.den = {1.0};
+      if (a.den[0] == 0.0) r.fail(m["den"], mk + ".den", "leading coefficient 0, expected den[0] != 0");
+      if (std::all_of(a.num.begin(), a.num.end(), [](double c) { return c == 0.0; }))
+        r.fail(m["num"], mk + ".num", "all coefficients are 0, expected a model with a nonzero numerator");
+      if (ax["zeta"]) a.zeta = r.number_in(ax["zeta"], path + ".zeta", 0.0, true, HUGE_VAL, false, "> 0");
+      if (ax["weight_filter"]) a.weight_filter = r.filter(ax["weight_filter"], path + ".weight_filter");
+      if (ax["p0"]) a.p0 = r.number_in(ax["p0"], path + ".p0", 0.0, true, HUGE_VAL, false, "a variance > 0");
+      if (ax["r_n"]) a.r_n = r.number_in(ax["r_n"], path + ".r_n", 0.0, true, HUGE_VAL, false, "a variance > 0");
+      if (ax["r_delta_d"]) a.r_delta_d = r.number_in(ax["r_delta_d"], path + ".r_delta_d", 0.0, false, HUGE_VAL, false, "a variance >= 0");
+      if (ax["delta_g"]) a.delta_g = r.number_in(ax["delta_g"], path + ".delta_g", 0.0, false, HUGE_VAL, false, ">= 0");
+      if (ax["kappa"]) a.kappa = r.number_in(ax["kappa"], path + ".kappa", 0.0, true, 1.0, false, "a gain in (0, 1]");
+      if (ax["backend"]) a.backend = parse_backend(r, ax["backend"], path + ".backend");
+    } else {
+      if (ax["q_filter"]) a.q_filter = r.filter(ax["q_filter"], path + ".q_filter");
+      const std::string lk = path + ".l_filter";
+      if (!ax["l_filter"]) r.fail(ax, lk, "missing key 'l_filter', expected {gain: 0.9, shift: 4} for algorithm traditional");
+      const YAML::Node l = ax["l_filter"];
+      r.require_map(l, lk, "{gain: 0.9, shift: 4}");
+      r.check_keys(l, lk, l_filter_keys, l_filter_keys, "");
+      if (!l["gain"]) r.fail(l, lk + ".gain", "missing key, expected the learning gain");
+      a.l_gain = r.number(l["gain"], lk + ".gain");
+      if (l["shift"]) {
+        long long s = r.integer(l["shift"], lk + ".shift");
+        if (s <= -job.samples || s >= job.samples)
+          r.fail(l["shift"], lk + ".shift", "value " + l["shift"].Scalar() + " is out of range, expected |shift| < samples (" + std::to_string(job.samples) + ")");
+        a.l_shift = static_cast<int>(s);
+      }
+    }
+    if (ax["u_max"]) a.u_max = r.number_in(ax["u_max"], path + ".u_max", 0.0, true, HUGE_VAL, false, "a bound > 0 on |u|");
+    if (ax["du_max"]) a.du_max = r.number_in(ax["du_max"], path + ".du_max", 0.0, true, HUGE_VAL, false, "a bound > 0 on the change of u between trials");
+    if (ax["diverge_after"]) {
+      long long d = r.integer(ax["diverge_after"], path + ".diverge_after");
+      if (d < 1 || d > 1'000'000) r.fail(ax["diverge_after"], path + ".diverge_after", "value " + ax["diverge_after"].Scalar() + " is out of range, expected an integer >= 1");
+      a.diverge_after = static_cast<int>(d);
+    }
+    job.axes.push_back(std::move(a));
+  }
+  return job;
+}
+
+std::unique_ptr<ilc::LearningAlgorithm> make_algorithm(const Job& job, const AxisSpec& a) {
+  const Eigen::Index n = job.samples;
+  try {
+    if (a.algorithm == AlgorithmKind::traditional) {
+      ilc::SignalOperatorPtr Q = a.q_filter
+                                     ? ilc::zero_phase_filter(ilc::butterworth(a.q_filter->order, a.q_filter->cutoff), n)
+                                     : ilc::shifted_filter(1.0, 0, n);
+      ilc::SignalOperatorPtr L = ilc::shifted_filter(a.l_gain, a.l_shift, n);
+      return std::make_unique<ilc::TraditionalIlc>(std::move(Q), std::move(L));
+    }
+    ilc::TransferFunction G(a.num, a.den);
+    ilc::LqWeights w;
+    w.zeta = a.zeta;
+    if (a.weight_filter) w.H = ilc::butterworth(a.weight_filter->order, a.weight_filter->cutoff);
+    w.delta_g = a.delta_g;
+    ilc::KalmanOptions o;
+    o.rule = a.algorithm == AlgorithmKind::adaptive ? ilc::GainRule::adaptive
+             : a.algorithm == AlgorithmKind::fixed_gain ? ilc::GainRule::fixed
+                                                         : ilc::GainRule::kalman;
+    o.p0 = a.p0;
+    o.r_n = a.r_n;
+    o.r_delta_d = a.r_delta_d;
+    o.kappa = a.kappa;
+    o.validate();
+    return std::make_unique<ilc::KalmanIlc>(ilc::make_lq(G, w, n, a.backend), o);
+  } catch (const ilc::InvalidArgument& e) {
+    throw InputError(job.source + ":" + std::to_string(a.line) + ": " + a.label + ": " + e.what());
+  }
+}
+
+}  // namespace ilc::app

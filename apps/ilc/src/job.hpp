@@ -1,0 +1,70 @@
+// The job file: what is learned on which axes, with which algorithm and design.
+// docs/job-file.md is the reference of every key.
+#pragma once
+
+#include <ilc/algorithms.hpp>
+#include <ilc/lq.hpp>
+
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace ilc::app {
+
+enum class AlgorithmKind { adaptive, fixed_gain, kalman, traditional };
+
+std::string_view to_string(AlgorithmKind kind);
+
+struct FilterSpec {
+  int order = 2;
+  double cutoff = 0.2;  ///< fraction of Nyquist, in (0, 1)
+};
+
+/// One axis of the job, as written in the file (validated ranges, defaults filled in).
+struct AxisSpec {
+  std::string name;
+  std::optional<std::string> reference;  ///< path relative to the job file
+  std::vector<double> num, den;          ///< G(q) in powers of q^-1 (Kalman algorithms)
+  AlgorithmKind algorithm = AlgorithmKind::adaptive;
+  double zeta = 1.0;
+  std::optional<FilterSpec> weight_filter;
+  double p0 = 1e4;
+  double r_n = 5e-5;
+  double r_delta_d = 1e-6;
+  double delta_g = 0.0;
+  double kappa = 0.99;
+  std::optional<FilterSpec> q_filter;
+  double l_gain = 1.0;
+  int l_shift = 0;
+  ilc::Backend backend = ilc::Backend::automatic;
+  std::optional<double> u_max;
+  std::optional<double> du_max;
+  int diverge_after = 3;
+  /// "axes[i] (name)" and the line of the axis and of each key, for messages.
+  std::string label;
+  int line = 0;
+  std::map<std::string, int> key_lines;
+};
+
+struct Job {
+  std::string source;  ///< the job file's name as given, for messages
+  long samples = 0;    ///< n
+  std::optional<double> sample_time;
+  bool time_column = false;  ///< write a leading time column into output files
+  std::vector<AxisSpec> axes;
+  std::vector<std::string> axis_names() const;
+};
+
+/// Parses and validates a job. Throws InputError "<source>:<line>: <key>: <problem>, expected
+/// <what>" for YAML syntax errors, unknown or misspelled keys, wrong types and values out of
+/// range.
+Job parse_job(const std::string& yaml_text, const std::string& source);
+
+/// Builds the library algorithm of one axis. Library InvalidArgument errors are rethrown as
+/// InputError prefixed with the job file, the line and the axis.
+std::unique_ptr<ilc::LearningAlgorithm> make_algorithm(const Job& job, const AxisSpec& axis);
+
+}  // namespace ilc::app

@@ -1,0 +1,70 @@
+// A thin RAII layer over the SQLite C API.
+#pragma once
+
+#include <sqlite3.h>
+
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <string_view>
+
+namespace ilc::app {
+
+class Statement;
+
+class Database {
+ public:
+  /// Opens an existing file read-write (create = false) or creates it. Throws Failure.
+  Database(const std::filesystem::path& path, bool create);
+  ~Database();
+  Database(const Database&) = delete;
+  Database& operator=(const Database&) = delete;
+
+  void exec(const std::string& sql);
+  Statement prepare(const std::string& sql);
+  std::int64_t last_insert_rowid() const;
+  sqlite3* handle() const { return db_; }
+  const std::string& path() const { return path_; }
+  [[noreturn]] void fail(const std::string& what) const;
+
+ private:
+  sqlite3* db_ = nullptr;
+  std::string path_;
+};
+
+class Statement {
+ public:
+  Statement(Database& db, const std::string& sql);
+  ~Statement();
+  Statement(Statement&& other) noexcept;
+  Statement(const Statement&) = delete;
+  Statement& operator=(const Statement&) = delete;
+
+  Statement& bind(int i, std::int64_t v);
+  Statement& bind(int i, double v);
+  Statement& bind(int i, std::optional<double> v);
+  Statement& bind(int i, std::string_view v);
+  /// The blob must stay alive until the statement is stepped (SQLITE_STATIC).
+  Statement& bind_blob(int i, const void* data, std::size_t bytes);
+  Statement& bind_null(int i);
+  /// True when a row is available; false when done.
+  bool step();
+  /// step() expecting no row.
+  void run();
+  void reset();
+
+  std::int64_t integer(int col) const;
+  double real(int col) const;
+  std::optional<double> optional_real(int col) const;
+  bool is_null(int col) const;
+  std::string text(int col) const;
+  const void* blob(int col) const;
+  std::size_t blob_bytes(int col) const;
+
+ private:
+  Database* db_;
+  sqlite3_stmt* stmt_ = nullptr;
+};
+
+}  // namespace ilc::app

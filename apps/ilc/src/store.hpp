@@ -1,0 +1,100 @@
+// The store: one SQLite file holding the job, each axis's learning state and the whole trial
+// history. docs/cli.md describes the schema and the crash-safety argument.
+#pragma once
+
+#include "sqlite.hpp"
+
+#include <ilc/algorithms.hpp>
+
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace ilc::app {
+
+/// One axis of one recorded trial k.
+struct AxisRecord {
+  ilc::TrialReport report;       ///< kappa_k, p_k, r_Delta,k, norms of z_k
+  ilc::LearningState next;       ///< the learning state after the trial (u_{k+1} as computed)
+  Eigen::VectorXd measured;      ///< y_k as read from the file
+  Eigen::VectorXd applied;       ///< the input applied in trial k
+  Eigen::VectorXd output;        ///< u_{k+1} as written (clipped); equals next.u when !clipped
+  bool clipped = false;
+  bool diverging = false;        ///< the watchdog fired on this trial
+  int growth = 0;                ///< consecutive trials up to k in which |z|_2 grew
+};
+
+struct TrialInfo {
+  std::int64_t trial = 0;  ///< sequence number of the update, 1, 2, ...
+  long iteration = 0;      ///< k
+  bool abandoned = false;
+  bool forced = false;
+  std::uint64_t measured_hash = 0;
+  std::string recorded_at;
+};
+
+struct HistoryRow {
+  TrialInfo trial;
+  int axis = 0;
+  std::string axis_name;
+  std::optional<double> kappa, p, r_delta;
+  double norm_inf = 0.0, norm_2 = 0.0;
+  bool clipped = false, diverging = false;
+};
+
+/// A 64-bit hash of the measured signals of all axes (for duplicate detection).
+std::uint64_t hash_signals(const std::vector<Eigen::VectorXd>& signals);
+
+class Store {
+ public:
+  static constexpr int schema_version = 1;
+  static constexpr int application_id = 0x494C4331;  // "ILC1"
+
+  /// Creates the store at path from the job (its text, as given, is kept verbatim) with one
+  /// row per axis and the references. Built in a temporary file and moved into place, so a
+  /// crash never leaves a half-made store. Throws InputError when path exists.
+  static void create(const std::filesystem::path& path, const std::string& job_yaml,
+                     const std::string& job_source, const std::vector<std::string>& axis_names,
+                     const std::vector<std::string>& algorithms,
+                     const std::vector<Eigen::VectorXd>& references);
+
+  /// Opens an existing store. Throws InputError when the file is missing, is not an ilc store
+  /// or was written by a newer schema.
+  explicit Store(const std::filesystem::path& path);
+
+  const std::string& path() const { return path_; }
+  std::string job_yaml();
+  std::string job_source();
+  /// Per axis in job order; empty vectors for axes without a reference.
+  std::vector<Eigen::VectorXd> references();
+
+  /// BEGIN IMMEDIATE: takes the write lock before anything is read for the update.
+  void begin();
+  void commit();
+  void rollback_transaction();
+
+  std::optional<TrialInfo> last_active_trial();
+  std::vector<TrialInfo> trials();
+  /// The trial with this iteration that is active, else the last abandoned one.
+  std::optional<TrialInfo> trial_at(long iteration);
+  /// All axes of a recorded trial. With signals = false the vectors in each record stay empty
+  /// except next.u, next.z_hat, next.P and output (what the next update needs).
+  std::vector<AxisRecord> load(std::int64_t trial, int axes, bool signals);
+  /// Appends trial `iteration` with one record per axis; returns its sequence number.
+  std::int64_t record(long iteration, std::uint64_t measured_hash, bool forced,
+                      const std::vector<AxisRecord>& axes);
+  /// Marks the active trials after iteration as abandoned; returns how many.
+  int abandon_after(long iteration);
+  void add_event(const std::string& kind, const std::string& detail);
+  std::vector<HistoryRow> history();
+
+ private:
+  Database db_;
+  std::string path_;
+  Eigen::VectorXd signal(std::int64_t trial, int axis, const char* kind, bool required);
+  void put_signal(std::int64_t trial, int axis, const char* kind, const Eigen::VectorXd& v);
+};
+
+}  // namespace ilc::app
