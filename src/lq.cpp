@@ -24,49 +24,87 @@ void LqWeights::validate(Eigen::Index n) const {
 
 namespace {
 
-/// Dense lifted matrices: G, M = W_u^-1 G^T W_z, the LU factors of S = I + G M, G Delta_G.
+/// Dense lifted matrices. Two cases:
+///  - W_z = zeta I and W_u^-1 = H H^T (or I): S = I + zeta F F^T with F = G H, symmetric
+///    positive definite, so one symmetric rank-n update and a Cholesky factorisation; the
+///    control -zeta H F^T z is two triangular products and M is never formed.
+///  - any explicit W_z or W_u^-1: M = W_u^-1 G^T W_z and an LU factorisation of S = I + G M.
 class DenseLq final : public LqOperator {
  public:
-  DenseLq(Matrix G, const LqWeights& w) : G_(std::move(G)) {
+  DenseLq(Matrix G, const TransferFunction* g, const LqWeights& w) : G_(std::move(G)) {
     const Eigen::Index n = G_.rows();
     require_matrix(G_, n, n, "G");
     w.validate(n);
-    Matrix GtWz = w.W_z ? Matrix(G_.transpose() * *w.W_z) : Matrix(w.zeta * G_.transpose());
-    if (w.W_u_inv) {
-      M_ = *w.W_u_inv * GtWz;
-    } else if (w.H) {
-      const Matrix H = w.H->lifted(n);
-      M_ = H * (H.transpose() * GtWz);
+    if (!w.W_z && !w.W_u_inv) {
+      zeta_ = w.zeta;
+      if (w.H) H_ = w.H->lifted(n);
+      // F = G H: the lifted series system when G is a filter, a triangular product otherwise.
+      if (g && w.H) {
+        F_ = g->series(*w.H).lifted(n);
+      } else if (w.H) {
+        F_ = G_ * H_.triangularView<Eigen::Lower>();
+      } else {
+        F_ = G_;
+      }
+      Matrix S = Matrix::Identity(n, n);
+      S.selfadjointView<Eigen::Lower>().rankUpdate(F_, zeta_);
+      S_llt_.compute(S);
+      if (S_llt_.info() != Eigen::Success)
+        throw InvalidArgument("I + G W_u^-1 G^T W_z is not positive definite");
     } else {
-      M_ = std::move(GtWz);
+      Matrix GtWz = w.W_z ? Matrix(G_.transpose() * *w.W_z) : Matrix(w.zeta * G_.transpose());
+      if (w.W_u_inv) {
+        M_ = *w.W_u_inv * GtWz;
+      } else if (w.H) {
+        const Matrix H = w.H->lifted(n);
+        M_ = H * (H.transpose() * GtWz);
+      } else {
+        M_ = std::move(GtWz);
+      }
+      S_lu_.compute(Matrix::Identity(n, n) + G_ * M_);
     }
-    S_lu_.compute(Matrix::Identity(n, n) + G_ * M_);
-    GD_ = w.Delta_G ? Matrix(G_ * *w.Delta_G) : Matrix(w.delta_g * G_);
+    if (w.Delta_G) GD_ = G_ * *w.Delta_G;
+    delta_g_ = w.delta_g;
   }
 
   Eigen::Index samples() const override { return G_.rows(); }
   Backend backend() const override { return Backend::dense; }
   Vector apply_G(const Vector& x) const override { return G_ * x; }
-  Vector control(const Vector& z_hat) const override { return -(M_ * z_hat); }
-  Vector solve_S(const Vector& v) const override { return S_lu_.solve(v); }
-  double model_error_energy(const Vector& du) const override { return (GD_ * du).squaredNorm(); }
+  Vector control(const Vector& z_hat) const override {
+    if (M_.size()) return -(M_ * z_hat);
+    Vector v = F_.transpose() * z_hat;
+    if (H_.size()) v = H_.triangularView<Eigen::Lower>() * v;
+    return -zeta_ * v;
+  }
+  Vector solve_S(const Vector& v) const override {
+    return M_.size() ? Vector(S_lu_.solve(v)) : Vector(S_llt_.solve(v));
+  }
+  double model_error_energy(const Vector& du) const override {
+    return GD_.size() ? (GD_ * du).squaredNorm() : delta_g_ * delta_g_ * (G_ * du).squaredNorm();
+  }
 
  private:
   Matrix G_;
+  // Scaled-identity W_z with W_u^-1 = H H^T:
+  double zeta_ = 0.0;
+  Matrix H_, F_;
+  Eigen::LLT<Matrix> S_llt_;
+  // Explicit weight matrices:
   Matrix M_;
   Eigen::PartialPivLU<Matrix> S_lu_;
-  Matrix GD_;
+  Matrix GD_;  // G Delta_G when Delta_G is a matrix
+  double delta_g_ = 0.0;
 };
 
 }  // namespace
 
 LqOperatorPtr make_dense_lq(const Matrix& G, const LqWeights& weights) {
-  return std::make_shared<DenseLq>(G, weights);
+  return std::make_shared<DenseLq>(G, nullptr, weights);
 }
 
 LqOperatorPtr make_dense_lq(const TransferFunction& G, const LqWeights& weights, Eigen::Index n) {
   require(n >= 2, "samples n", static_cast<double>(n), "at least 2");
-  return std::make_shared<DenseLq>(G.lifted(n), weights);
+  return std::make_shared<DenseLq>(G.lifted(n), &G, weights);
 }
 
 }  // namespace ilc

@@ -385,3 +385,30 @@ TEST(Validation, ConstructorsNameTheBadParameter) {
 
 }  // namespace
 }  // namespace ilc
+
+namespace ilc {
+namespace {
+
+TEST(DenseLq, ExplicitWeightMatricesGiveTheSameOperatorsAsFilterWeights) {
+  // Cholesky path (zeta I, H H^T) against the general LU path with the same matrices given.
+  const Eigen::Index n = 70;
+  const LqWeights filters = testing::paper_weights();
+  LqWeights matrices;
+  matrices.W_z = 1e3 * Matrix::Identity(n, n);
+  matrices.W_u_inv = zero_phase(butterworth(2, 0.2), n);
+  matrices.Delta_G = 0.5 * Matrix::Identity(n, n);
+  EXPECT_TRUE(filters.filter_based());
+  EXPECT_FALSE(matrices.filter_based());
+  const auto a = make_dense_lq(testing::paper_model(), filters, n);
+  const auto b = make_lq(testing::paper_model(), matrices, n);  // automatic: dense for matrices
+  EXPECT_EQ(b->backend(), Backend::dense);
+  std::mt19937_64 rng(30);
+  const Vector v = testing::random_vector(rng, n);
+  ILC_EXPECT_NEAR_REL(a->apply_G(v), b->apply_G(v), 1e-14);
+  ILC_EXPECT_NEAR_REL(a->control(v), b->control(v), 1e-12);
+  ILC_EXPECT_NEAR_REL(a->solve_S(v), b->solve_S(v), 1e-10);
+  EXPECT_NEAR(a->model_error_energy(v), b->model_error_energy(v), 1e-12 * b->model_error_energy(v));
+}
+
+}  // namespace
+}  // namespace ilc

@@ -1,0 +1,92 @@
+// Example 1: the paper's design (Section V-C) in simulation.
+//
+// The model is (19), G = 0.1 q^-1 / (1 - 0.9 q^-1). The true closed loop G0 adds an
+// unmodelled, lightly damped resonance near the learning bandwidth (a substantial model
+// error). The reference is a smooth move and back; the measurement noise has the variance
+// r_n of the design. Three algorithms learn on the same data, as in the paper's comparison:
+// adaptive (Algorithm 1), the same with kappa fixed at 0.99, and the traditional ILC (14)
+// with Q = 2nd-order Butterworth at 0.2 (zero phase) and L = 0.9 q^4.
+//
+// Run: example_01_paper_simulation [--quick] [--trials K]
+#include "ilc/ilc.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <numbers>
+#include <string>
+
+using namespace ilc;
+
+namespace {
+
+/// The plant used by the example and by the tests of the paper's design.
+TransferFunction true_plant() {
+  // G0 = G * R with R an unmodelled resonance at 0.3 of Nyquist (pole radius 0.8, damping
+  // ratio ~0.23) with unit static gain.
+  const double rho = 0.8, theta = 0.3 * std::numbers::pi;
+  const double a1 = -2.0 * rho * std::cos(theta), a2 = rho * rho;
+  const TransferFunction resonance({1.0 + a1 + a2}, {1.0, a1, a2});
+  return TransferFunction({0.0, 0.1}, {1.0, -0.9}).series(resonance);
+}
+
+Vector reference(Eigen::Index n) {
+  // A smooth move of 1 rad and back: raised-cosine segments with rests.
+  Vector r(n);
+  for (Eigen::Index t = 0; t < n; ++t) {
+    const double s = static_cast<double>(t) / static_cast<double>(n - 1);
+    r[t] = 0.5 * (1.0 - std::cos(2.0 * std::numbers::pi * std::min(1.0, 1.25 * s)));
+  }
+  return r;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int trials = 30;
+  Eigen::Index n = 500;
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--quick") == 0) {
+      trials = 8;
+      n = 200;
+    } else if (std::strcmp(argv[i], "--trials") == 0 && i + 1 < argc) {
+      trials = std::stoi(argv[++i]);
+    } else {
+      std::fprintf(stderr, "usage: %s [--quick] [--trials K]\n", argv[0]);
+      return 2;
+    }
+  }
+  const TransferFunction G({0.0, 0.1}, {1.0, -0.9});
+  LqWeights w;
+  w.zeta = 1e3;
+  w.H = butterworth(2, 0.2);
+  w.delta_g = 0.5;
+  const LqOperatorPtr lq = make_lq(G, w, n);
+  KalmanOptions adaptive;  // p0 = 1e4, r_n = 5e-5, r_delta_d = 1e-6 (Section V-C)
+  KalmanOptions fixed = adaptive;
+  fixed.rule = GainRule::fixed;
+  fixed.kappa = 0.99;
+  const KalmanIlc a(lq, adaptive), f(lq, fixed);
+  const TraditionalIlc t(zero_phase_filter(butterworth(2, 0.2), n), shifted_filter(0.9, 4, n));
+
+  SimulationOptions o;
+  o.trials = trials;
+  o.reference = reference(n);
+  o.r_n = 5e-5;
+  o.seed = 2002;
+  const auto ra = simulate(a, true_plant(), o), rf = simulate(f, true_plant(), o),
+             rt = simulate(t, true_plant(), o);
+
+  std::printf("Paper design (Section V-C) against a plant with an unmodelled resonance, n = %ld,\n"
+              "noise variance r_n = 5e-5 (|n|_2 ~ %.3f). Norms of the true error z = y - r.\n\n",
+              static_cast<long>(n), std::sqrt(5e-5 * static_cast<double>(n)));
+  std::printf("   k | adaptive: |z|inf    |z|2   kappa | fixed 0.99: |z|inf    |z|2 | traditional: |z|inf    |z|2\n");
+  for (int k = 0; k < trials; ++k) {
+    std::printf("%4d | %15.5f %7.4f %7.4f | %17.5f %7.4f | %18.5f %7.4f\n", k, ra[k].true_norm_inf,
+                ra[k].true_norm_2, *ra[k].report.kappa, rf[k].true_norm_inf, rf[k].true_norm_2,
+                rt[k].true_norm_inf, rt[k].true_norm_2);
+  }
+  std::printf("\np_inf = %.4g, kappa_inf = %.4f (the paper prints 5.5e-6 and 0.10 from a misprinted (17))\n",
+              p_infinity(5e-5, 1e-6), kappa_infinity(5e-5, 1e-6));
+  return 0;
+}
