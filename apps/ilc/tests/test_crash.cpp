@@ -1,0 +1,116 @@
+// Crash safety: `ilc update` killed with SIGKILL at random moments, each interrupted update
+// repeated; no trial lost or recorded twice, and the final input equals that of an
+// uninterrupted run bit for bit.
+#include <gtest/gtest.h>
+
+#include "tool.hpp"
+
+#include <cstdio>
+#include <random>
+#include <regex>
+
+namespace ilc::test {
+namespace {
+
+constexpr int n = 300;
+constexpr int trials = 12;
+const std::vector<std::string> names = {"a", "b", "c"};
+
+const char* job_yaml = R"(samples: 300
+axes:
+  - name: a
+    model: {num: [0.0, 0.1], den: [1.0, -0.9]}
+    zeta: 1000
+    weight_filter: {order: 2, cutoff: 0.2}
+    delta_g: 0.5
+    backend: dense
+  - name: b
+    model: {num: [0.0, 0.2], den: [1.0, -0.7]}
+    algorithm: kalman
+    zeta: 100
+  - name: c
+    algorithm: traditional
+    l_filter: {gain: 0.5, shift: 1}
+)";
+
+/// The measured data of trial k for inputs u: deterministic in (k, u).
+std::vector<Eigen::VectorXd> plant(int k, const std::vector<Eigen::VectorXd>& u) {
+  std::mt19937_64 rng(1000 + static_cast<unsigned>(k));
+  std::normal_distribution<double> noise(0.0, 0.01);
+  std::vector<Eigen::VectorXd> y(3);
+  for (int a = 0; a < 3; ++a) {
+    y[a].resize(n);
+    double x = 0.0;
+    for (int t = 0; t < n; ++t) {
+      y[a][t] = x + std::sin(0.05 * t + a) + noise(rng);
+      x = 0.85 * x + 0.12 * u[a][t];
+    }
+  }
+  return y;
+}
+
+std::size_t count_trials(const fs::path& dir) {
+  auto r = run_ilc({"history", "--store", "s.db", "--json"}, dir);
+  EXPECT_EQ(r.status, 0) << r.err;
+  std::regex re("\"iteration\": (\\d+), \"axis\": \"a\"");
+  std::size_t count = 0;
+  long expect = 0;
+  for (auto it = std::sregex_iterator(r.out.begin(), r.out.end(), re); it != std::sregex_iterator(); ++it, ++expect) {
+    EXPECT_EQ(std::stol((*it)[1]), expect) << "trials must be 0, 1, 2, ... each once";
+    ++count;
+  }
+  return count;
+}
+
+std::vector<Eigen::VectorXd> run_all(const fs::path& dir, std::mt19937_64* kill_rng, int* kills,
+                                     std::chrono::microseconds* typical) {
+  write_text(dir / "job.yaml", job_yaml);
+  auto r = run_ilc({"init", "job.yaml", "--store", "s.db", "--out", "u.csv"}, dir);
+  EXPECT_EQ(r.status, 0) << r.err;
+  auto u = read_csv(dir / "u.csv", names, n);
+  const std::vector<std::string> update = {"update", "--store", "s.db", "--measured", "y.csv", "--out", "u.csv"};
+  for (int k = 0; k < trials; ++k) {
+    write_text(dir / "y.csv", csv(names, plant(k, u)));
+    if (kill_rng) {
+      // Kill at a random moment within the typical run time, a few times, then let it finish.
+      std::uniform_int_distribution<long> when(0, static_cast<long>(typical->count() * 11 / 10));
+      for (int attempt = 0; attempt < 3; ++attempt) {
+        r = run_ilc_killed_after(update, dir, std::chrono::microseconds(when(*kill_rng)));
+        if (r.signal == 0) {
+          EXPECT_EQ(r.status, 0) << r.err;
+          break;
+        }
+        ++*kills;
+        // The store holds the state before or after trial k, never a mix.
+        const auto recorded = count_trials(dir);
+        EXPECT_TRUE(recorded == static_cast<std::size_t>(k) || recorded == static_cast<std::size_t>(k + 1))
+            << "after a kill in trial " << k << ": " << recorded << " trials recorded";
+        // The output file is the old one or the new one, never a part of one.
+        EXPECT_NO_THROW(read_csv(dir / "u.csv", names, n));
+      }
+    }
+    const auto start = std::chrono::steady_clock::now();
+    r = run_ilc(update, dir);  // the repeated update (or the plain one)
+    if (!kill_rng) *typical = std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now() - start);
+    EXPECT_EQ(r.status, 0) << r.err;
+    u = read_csv(dir / "u.csv", names, n);
+  }
+  EXPECT_EQ(count_trials(dir), static_cast<std::size_t>(trials));
+  return u;
+}
+
+TEST(Crash, SigkillDuringUpdatesLosesNothingAndRecordsNothingTwice) {
+  ScratchDir plain, killed;
+  std::chrono::microseconds typical{0};
+  const auto reference = run_all(plain.path(), nullptr, nullptr, &typical);
+  std::mt19937_64 rng(7);
+  int kills = 0;
+  const auto u = run_all(killed.path(), &rng, &kills, &typical);
+  for (int a = 0; a < 3; ++a) EXPECT_TRUE(bit_equal(u[a], reference[a])) << names[a];
+  EXPECT_GT(kills, 0) << "the test killed no update; typical run " << typical.count() << " us";
+  RecordProperty("kills", kills);
+  std::printf("killed %d updates (typical update %ld us)\n", kills, static_cast<long>(typical.count()));
+}
+
+}  // namespace
+}  // namespace ilc::test

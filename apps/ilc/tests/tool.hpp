@@ -1,0 +1,56 @@
+// Helpers of the end-to-end tests: a scratch directory, files, and running the `ilc`
+// executable (ILC_EXE) as a user would, with its exit status and output captured.
+#pragma once
+
+#include <Eigen/Core>
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace ilc::test {
+
+namespace fs = std::filesystem;
+
+/// A fresh directory, removed at the end of the test.
+class ScratchDir {
+ public:
+  ScratchDir();
+  ~ScratchDir();
+  ScratchDir(const ScratchDir&) = delete;
+  ScratchDir& operator=(const ScratchDir&) = delete;
+  const fs::path& path() const { return path_; }
+  fs::path operator/(const std::string& name) const { return path_ / name; }
+
+ private:
+  fs::path path_;
+};
+
+struct Result {
+  int status = -1;      ///< exit status; -1 when killed by a signal
+  int signal = 0;       ///< the signal that ended it, 0 when it exited
+  std::string out, err;
+};
+
+/// Runs `ilc args...` in dir and waits for it.
+Result run_ilc(const std::vector<std::string>& args, const fs::path& dir);
+
+/// Starts `ilc args...` in dir and kills it with SIGKILL after `delay` (unless it ended
+/// first). Returns what happened.
+Result run_ilc_killed_after(const std::vector<std::string>& args, const fs::path& dir,
+                            std::chrono::microseconds delay);
+
+void write_text(const fs::path& path, const std::string& text);
+std::string read_text(const fs::path& path);
+
+/// CSV text of the columns (shortest round-trip numbers) and its parse (via ilc_app).
+std::string csv(const std::vector<std::string>& names, const std::vector<Eigen::VectorXd>& cols);
+std::vector<Eigen::VectorXd> read_csv(const fs::path& path, const std::vector<std::string>& names,
+                                      Eigen::Index n);
+
+/// Bitwise equality of two vectors, with a message naming the first difference.
+::testing::AssertionResult bit_equal(const Eigen::VectorXd& a, const Eigen::VectorXd& b);
+
+}  // namespace ilc::test
