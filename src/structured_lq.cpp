@@ -1,0 +1,398 @@
+// The O(n) structured backend of the LQ design (docs/structured-backend.md).
+//
+// With filter-based weights W_z = zeta I, W_u^-1 = H H^T, Delta_G = delta_g I and the series
+// system F = G H (lifted: lower-triangular Toeplitz, F = G H exactly, since products of lifted
+// LTI systems are lifted LTI systems), the operators of (12), (13) and Section III are
+//   apply_G(x)             = G x                                      causal filtering
+//   control(z)             = -W_u^-1 G^T W_z z = -zeta H H^T G^T z    anti-causal, then causal
+//   model_error_energy(du) = |G Delta_G du|^2 = delta_g^2 |G du|^2
+//   solve_S(v)             = (I + zeta F F^T)^-1 v                     Kalman factorisation
+//
+// The solve: S = I + zeta F F^T is the covariance of v = F w + e, w ~ white(zeta), e ~ white(1).
+// With the observable canonical realisation (A, B, C = e_1^T, D) of F and x(0) = 0, the one-step
+// Kalman predictor started from P_0 = 0 gives the innovations eps = L^-1 v, L unit lower
+// triangular, and S = L diag(Sigma) L^T, so S^-1 v = L^-T (Sigma^-1 eps):
+//   forward  (eps = L^-1 v):   eps_t = v_t - C xh_t,  xh_{t+1} = A xh_t + K_t eps_t,  xh_0 = 0
+//   backward (y = L^-T s):     s_t = eps_t / Sigma_t,
+//                              y_t = s_t + K_t^T lam_t,  lam_{t-1} = A^T lam_t - C^T y_t,
+//                              lam_{n-1} = 0
+// The Riccati recursion (Joseph form, symmetric and positive semi-definite by construction)
+//   Sigma_t = C P_t C^T + zeta D^2 + 1
+//   K_t     = (A P_t C^T + zeta B D) / Sigma_t
+//   P_{t+1} = Abar_t P_t Abar_t^T + zeta (B - K_t D)(B - K_t D)^T + K_t K_t^T,  Abar_t = A - K_t C
+// depends only on the design and is run once, in the constructor. (K_t, Sigma_t) are stored
+// until they are stationary (see kStationaryTolerance), then one constant pair.
+#include "ilc/lq.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <string>
+#include <vector>
+
+namespace ilc {
+namespace {
+
+/// Relative change per step of (P_t, K_t, Sigma_t) below which the Riccati recursion counts as
+/// stationary, and how many consecutive steps it has to stay there.
+constexpr double kStationaryTolerance = 1e-15;
+constexpr int kStationaryWindow = 32;
+
+/// Largest model order with an unrolled (fixed-size) kernel; larger orders use a generic loop.
+constexpr int kMaxFixedOrder = 12;
+
+std::vector<double> convolve(const std::vector<double>& a, const std::vector<double>& b) {
+  std::vector<double> c(a.size() + b.size() - 1, 0.0);
+  for (std::size_t i = 0; i < a.size(); ++i)
+    for (std::size_t j = 0; j < b.size(); ++j) c[i + j] += a[i] * b[j];
+  return c;
+}
+
+/// Coefficients of b(q^-1)/a(q^-1) padded to a common length m + 1, a0 = 1.
+struct Polynomials {
+  int m = 0;
+  std::vector<double> b;  ///< b0 .. bm
+  std::vector<double> a;  ///< a0 = 1, a1 .. am
+};
+
+Polynomials padded(const std::vector<double>& num, const std::vector<double>& den) {
+  Polynomials p;
+  p.m = static_cast<int>(std::max(num.size(), den.size())) - 1;
+  p.b.assign(p.m + 1, 0.0);
+  p.a.assign(p.m + 1, 0.0);
+  const double a0 = den[0];
+  for (std::size_t i = 0; i < num.size(); ++i) p.b[i] = num[i] / a0;
+  for (std::size_t i = 0; i < den.size(); ++i) p.a[i] = den[i] / a0;
+  return p;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Filtering kernels (direct form II transposed), in place, zero initial state. The state lives in
+// a fixed-size array for M <= kMaxFixedOrder (M = 0 selects the generic loop).
+//   causal:      y(t) = b0 x(t) + s_1,  s_i <- b_i x(t) - a_i y(t) + s_{i+1}   (t = 0 .. n-1)
+//   anti-causal: the same recursion run from t = n-1 down to 0, which is G^T = J G J.
+// ---------------------------------------------------------------------------------------------
+
+template <int M>
+void filter_kernel(const Polynomials& p, double* x, Eigen::Index n, bool reverse) {
+  const int m = M > 0 ? M : p.m;
+  std::array<double, (M > 0 ? M : 1) + 1> s_fixed{};
+  std::vector<double> s_dynamic;
+  double* s = s_fixed.data();
+  if (M == 0) {
+    s_dynamic.assign(m + 1, 0.0);
+    s = s_dynamic.data();
+  }
+  const double* b = p.b.data();
+  const double* a = p.a.data();
+  // s[i] holds s_{i+1}, i = 0 .. m-1; s[m] = 0.
+  for (Eigen::Index k = 0; k < n; ++k) {
+    const Eigen::Index t = reverse ? n - 1 - k : k;
+    const double xt = x[t];
+    const double yt = b[0] * xt + s[0];
+    for (int i = 0; i < m; ++i) s[i] = b[i + 1] * xt - a[i + 1] * yt + s[i + 1];
+    x[t] = yt;
+  }
+}
+
+/// Sum of squares of the causal filter output, without storing it.
+template <int M>
+double filter_energy_kernel(const Polynomials& p, const double* x, Eigen::Index n) {
+  const int m = M > 0 ? M : p.m;
+  std::array<double, (M > 0 ? M : 1) + 1> s_fixed{};
+  std::vector<double> s_dynamic;
+  double* s = s_fixed.data();
+  if (M == 0) {
+    s_dynamic.assign(m + 1, 0.0);
+    s = s_dynamic.data();
+  }
+  const double* b = p.b.data();
+  const double* a = p.a.data();
+  double energy = 0.0;
+  for (Eigen::Index t = 0; t < n; ++t) {
+    const double xt = x[t];
+    const double yt = b[0] * xt + s[0];
+    for (int i = 0; i < m; ++i) s[i] = b[i + 1] * xt - a[i + 1] * yt + s[i + 1];
+    energy += yt * yt;
+  }
+  return energy;
+}
+
+// Dispatch on the order: fixed-size kernels for m = 0 .. kMaxFixedOrder, generic otherwise.
+template <template <int> class Kernel, int M = 1, class... Args>
+auto dispatch(int m, Args&&... args) {
+  if constexpr (M > kMaxFixedOrder) {
+    return Kernel<0>::run(std::forward<Args>(args)...);
+  } else {
+    if (m == M) return Kernel<M>::run(std::forward<Args>(args)...);
+    return dispatch<Kernel, M + 1>(m, std::forward<Args>(args)...);
+  }
+}
+
+template <int M>
+struct Filter {
+  static void run(const Polynomials& p, double* x, Eigen::Index n, bool reverse) {
+    filter_kernel<M>(p, x, n, reverse);
+  }
+};
+
+template <int M>
+struct FilterEnergy {
+  static double run(const Polynomials& p, const double* x, Eigen::Index n) {
+    return filter_energy_kernel<M>(p, x, n);
+  }
+};
+
+void filter_in_place(const Polynomials& p, double* x, Eigen::Index n, bool reverse) {
+  if (p.m == 0) {
+    for (Eigen::Index t = 0; t < n; ++t) x[t] *= p.b[0];
+    return;
+  }
+  dispatch<Filter>(p.m, p, x, n, reverse);
+}
+
+double filter_energy(const Polynomials& p, const double* x, Eigen::Index n) {
+  if (p.m == 0) {
+    double e = 0.0;
+    for (Eigen::Index t = 0; t < n; ++t) e += x[t] * x[t];
+    return p.b[0] * p.b[0] * e;
+  }
+  return dispatch<FilterEnergy>(p.m, p, x, n);
+}
+
+// ---------------------------------------------------------------------------------------------
+// The Kalman factorisation of S = I + zeta F F^T.
+// ---------------------------------------------------------------------------------------------
+
+/// The observable canonical realisation of F, in the coordinates of filter_kernel:
+///   A = [-a | shift], A(i,0) = -a_{i+1}, A(i,i+1) = 1;  B_i = b_{i+1} - a_{i+1} b0;  C = e_1^T;
+///   D = b0.
+/// The time-varying gains K_t (m each) and 1/Sigma_t for t < stored(), then constant ones.
+struct Factorisation {
+  int m = 0;
+  std::vector<double> a;          ///< a_1 .. a_m
+  std::vector<double> gains;      ///< K_t, row t of a stored() x m row-major array
+  std::vector<double> inv_sigma;  ///< 1 / Sigma_t, t < stored()
+  std::vector<double> gain_inf;   ///< K_t for t >= stored()
+  double inv_sigma_inf = 1.0;
+  Eigen::Index stored() const { return static_cast<Eigen::Index>(inv_sigma.size()); }
+};
+
+Factorisation factorise(const Polynomials& f, double zeta, Eigen::Index n) {
+  const int m = f.m;
+  Factorisation fac;
+  fac.m = m;
+  fac.a.assign(f.a.begin() + 1, f.a.end());
+  const double D = f.b[0];
+  std::vector<double> B(m);
+  for (int i = 0; i < m; ++i) B[i] = f.b[i + 1] - f.a[i + 1] * D;
+
+  if (m == 0) {  // static gain: S = (1 + zeta D^2) I
+    fac.inv_sigma_inf = 1.0 / (1.0 + zeta * D * D);
+    return fac;
+  }
+
+  // P (m x m, row-major), work arrays; no allocation inside the loop.
+  const auto idx = [m](int i, int j) { return static_cast<std::size_t>(i) * m + j; };
+  std::vector<double> P(static_cast<std::size_t>(m) * m, 0.0), AP(P.size()), Pn(P.size());
+  std::vector<double> K(m), K_prev(m, 0.0), c(m), r(m);
+  double sigma_prev = 0.0;
+  int quiet = 0;
+  fac.gains.reserve(static_cast<std::size_t>(std::min<Eigen::Index>(n, 4096)) * m);
+  fac.inv_sigma.reserve(static_cast<std::size_t>(std::min<Eigen::Index>(n, 4096)));
+
+  for (Eigen::Index t = 0; t < n; ++t) {
+    // Sigma_t = P_00 + zeta D^2 + 1,  K_t = (A P e_1 + zeta B D) / Sigma_t.
+    const double sigma = P[idx(0, 0)] + zeta * D * D + 1.0;
+    for (int i = 0; i < m; ++i) {
+      const double next = i + 1 < m ? P[idx(i + 1, 0)] : 0.0;
+      K[i] = (next - fac.a[i] * P[idx(0, 0)] + zeta * B[i] * D) / sigma;
+    }
+    fac.gains.insert(fac.gains.end(), K.begin(), K.end());
+    fac.inv_sigma.push_back(1.0 / sigma);
+
+    // Joseph form: P' = Abar P Abar^T + zeta r r^T + K K^T, Abar = A - K e_1^T (its first
+    // column is -c, c_i = a_{i+1} + K_i, the rest a shift), r = B - K D.
+    for (int i = 0; i < m; ++i) {
+      c[i] = fac.a[i] + K[i];
+      r[i] = B[i] - K[i] * D;
+    }
+    for (int i = 0; i < m; ++i)  // AP = Abar P
+      for (int j = 0; j < m; ++j)
+        AP[idx(i, j)] = (i + 1 < m ? P[idx(i + 1, j)] : 0.0) - c[i] * P[idx(0, j)];
+    double norm_p = 0.0, norm_dp = 0.0;
+    for (int i = 0; i < m; ++i) {
+      for (int j = 0; j <= i; ++j) {  // (Abar P Abar^T)_ij = AP_i,j+1 - c_j AP_i,0
+        const double v = (j + 1 < m ? AP[idx(i, j + 1)] : 0.0) - c[j] * AP[idx(i, 0)] +
+                         zeta * r[i] * r[j] + K[i] * K[j];
+        Pn[idx(i, j)] = v;
+      }
+    }
+    for (int i = 0; i < m; ++i) {
+      for (int j = 0; j <= i; ++j) {  // symmetrise from the lower triangle
+        const double v = Pn[idx(i, j)];
+        const double w = i == j ? 1.0 : 2.0;
+        norm_dp += w * (v - P[idx(i, j)]) * (v - P[idx(i, j)]);
+        norm_p += w * v * v;
+        P[idx(i, j)] = v;
+        P[idx(j, i)] = v;
+      }
+    }
+    if (!std::isfinite(norm_p)) {
+      throw InvalidArgument(
+          "model G: the Riccati recursion of the structured backend overflowed at sample " +
+          std::to_string(t) + "; expected a stable G (or at least F = G H detectable)");
+    }
+
+    // Stationarity of (P_t, K_t, Sigma_t): relative change per step.
+    double norm_k = 0.0, norm_dk = 0.0;
+    for (int i = 0; i < m; ++i) {
+      norm_k = std::max(norm_k, std::abs(K[i]));
+      norm_dk = std::max(norm_dk, std::abs(K[i] - K_prev[i]));
+    }
+    const double change =
+        std::max({norm_p > 0.0 ? std::sqrt(norm_dp / norm_p) : 0.0,
+                  norm_k > 0.0 ? norm_dk / norm_k : 0.0, std::abs(sigma - sigma_prev) / sigma});
+    quiet = t > 0 && change <= kStationaryTolerance ? quiet + 1 : 0;
+    K_prev = K;
+    sigma_prev = sigma;
+    if (quiet >= kStationaryWindow) break;
+  }
+  fac.gain_inf.assign(fac.gains.end() - m, fac.gains.end());
+  fac.inv_sigma_inf = fac.inv_sigma.back();
+  fac.gains.shrink_to_fit();
+  fac.inv_sigma.shrink_to_fit();
+  return fac;
+}
+
+/// y = S^-1 v in place (v in, y out): the forward innovations pass and the backward adjoint pass.
+template <int M>
+void solve_kernel(const Factorisation& f, double* y, Eigen::Index n) {
+  const int m = M > 0 ? M : f.m;
+  constexpr int fixed = M > 0 ? M : 1;
+  std::array<double, fixed> x_fixed{};
+  std::vector<double> x_dynamic;
+  double* x = x_fixed.data();
+  if (M == 0) {
+    x_dynamic.assign(m, 0.0);
+    x = x_dynamic.data();
+  }
+  const double* a = f.a.data();
+  const Eigen::Index T = std::min(f.stored(), n);
+
+  // Forward: eps_t = v_t - xh_0; xh <- A xh + K_t eps_t; y_t = s_t = eps_t / Sigma_t.
+  const auto forward = [&](Eigen::Index t, const double* K, double inv_sigma) {
+    const double x0 = x[0];
+    const double eps = y[t] - x0;
+    for (int i = 0; i + 1 < m; ++i) x[i] = x[i + 1] - a[i] * x0 + K[i] * eps;
+    x[m - 1] = -a[m - 1] * x0 + K[m - 1] * eps;
+    y[t] = eps * inv_sigma;
+  };
+  for (Eigen::Index t = 0; t < T; ++t) forward(t, &f.gains[static_cast<std::size_t>(t) * m], f.inv_sigma[t]);
+  for (Eigen::Index t = T; t < n; ++t) forward(t, f.gain_inf.data(), f.inv_sigma_inf);
+
+  // Backward: y_t = s_t + K_t^T lam; lam <- A^T lam - C^T y_t, i.e.
+  //   lam_0 <- -sum_i a_{i+1} lam_i - y_t,  lam_i <- lam_{i-1} (i >= 1).
+  double* lam = x;
+  for (int i = 0; i < m; ++i) lam[i] = 0.0;
+  const auto backward = [&](Eigen::Index t, const double* K) {
+    double yt = y[t];
+    double al = 0.0;
+    for (int i = 0; i < m; ++i) {
+      yt += K[i] * lam[i];
+      al += a[i] * lam[i];
+    }
+    for (int i = m - 1; i > 0; --i) lam[i] = lam[i - 1];
+    lam[0] = -al - yt;
+    y[t] = yt;
+  };
+  for (Eigen::Index t = n - 1; t >= T; --t) backward(t, f.gain_inf.data());
+  for (Eigen::Index t = T - 1; t >= 0; --t) backward(t, &f.gains[static_cast<std::size_t>(t) * m]);
+}
+
+template <int M>
+struct Solve {
+  static void run(const Factorisation& f, double* y, Eigen::Index n) { solve_kernel<M>(f, y, n); }
+};
+
+// ---------------------------------------------------------------------------------------------
+
+class StructuredLq final : public LqOperator {
+ public:
+  StructuredLq(const TransferFunction& G, const LqWeights& w, Eigen::Index n)
+      : n_(n),
+        zeta_(w.zeta),
+        delta_g_(w.delta_g),
+        g_(padded(G.num(), G.den())),
+        h_(w.H ? padded(w.H->num(), w.H->den()) : padded({1.0}, {1.0})),
+        fac_(factorise(series(g_, h_), zeta_, n)) {}
+
+  Eigen::Index samples() const override { return n_; }
+  Backend backend() const override { return Backend::structured; }
+
+  Vector apply_G(const Vector& x) const override {
+    require_signal(x, n_, "apply_G: x");
+    Vector y = x;
+    filter_in_place(g_, y.data(), n_, false);
+    return y;
+  }
+
+  Vector control(const Vector& z_hat) const override {
+    require_signal(z_hat, n_, "control: z_hat");
+    Vector u = z_hat;  // -zeta H H^T G^T z
+    filter_in_place(g_, u.data(), n_, true);
+    filter_in_place(h_, u.data(), n_, true);
+    filter_in_place(h_, u.data(), n_, false);
+    u *= -zeta_;
+    return u;
+  }
+
+  Vector solve_S(const Vector& v) const override {
+    require_signal(v, n_, "solve_S: v");
+    Vector y = v;
+    if (fac_.m == 0) {
+      y *= fac_.inv_sigma_inf;
+    } else {
+      dispatch<Solve>(fac_.m, fac_, y.data(), n_);
+    }
+    return y;
+  }
+
+  double model_error_energy(const Vector& du) const override {
+    require_signal(du, n_, "model_error_energy: du");
+    if (delta_g_ == 0.0) return 0.0;
+    return delta_g_ * delta_g_ * filter_energy(g_, du.data(), n_);
+  }
+
+ private:
+  static Polynomials series(const Polynomials& g, const Polynomials& h) {
+    return padded(convolve(g.b, h.b), convolve(g.a, h.a));
+  }
+
+  Eigen::Index n_;
+  double zeta_;
+  double delta_g_;
+  Polynomials g_;
+  Polynomials h_;
+  Factorisation fac_;
+};
+
+}  // namespace
+
+LqOperatorPtr make_structured_lq(const TransferFunction& G, const LqWeights& weights,
+                                 Eigen::Index n) {
+  require(n >= 2, "n", static_cast<double>(n), "at least 2 samples for the structured backend");
+  const auto explicit_matrix = [](const char* name) {
+    return InvalidArgument(std::string("weights.") + name +
+                           " is an explicit matrix, but the structured backend needs filter-based "
+                           "weights (W_z = zeta I, W_u^-1 = H H^T, Delta_G = delta_g I); leave " +
+                           name + " empty or use Backend::dense");
+  };
+  if (weights.W_z) throw explicit_matrix("W_z");
+  if (weights.W_u_inv) throw explicit_matrix("W_u_inv");
+  if (weights.Delta_G) throw explicit_matrix("Delta_G");
+  weights.validate(n);
+  return std::make_shared<const StructuredLq>(G, weights, n);
+}
+
+}  // namespace ilc
