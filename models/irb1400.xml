@@ -82,17 +82,21 @@
   </worldbody>
 
   <!-- Elastic gearboxes, gear ratio 118:1 (coef 1/118 on the motor). Stiffness (N m/rad) and
-       damping (N m s/rad) on the arm side. -->
+       damping (N m s/rad) on the arm side: cycloid reducers of this size are rated at
+       1.7e5-3.7e5 N m/rad (49-108 N m/arcmin); with bearings, shafts and structure the drive
+       train is taken at about half of that. The arm's lowest modes with the motors held are
+       then at 9-19 Hz, the motor-torque-to-motor-speed resonances at 22-30 Hz; damping about
+       5 % of critical on the latter. See docs/robot-experiment.md. -->
   <tendon>
-    <fixed name="gearbox1" stiffness="5e4" damping="70" springlength="0">
+    <fixed name="gearbox1" stiffness="1.5e5" damping="100" springlength="0">
       <joint joint="motor1" coef="0.00847457627118644"/>
       <joint joint="axis1" coef="-1"/>
     </fixed>
-    <fixed name="gearbox2" stiffness="5e4" damping="70" springlength="0">
+    <fixed name="gearbox2" stiffness="1.5e5" damping="100" springlength="0">
       <joint joint="motor2" coef="0.00847457627118644"/>
       <joint joint="axis2" coef="-1"/>
     </fixed>
-    <fixed name="gearbox3" stiffness="2e4" damping="30" springlength="0">
+    <fixed name="gearbox3" stiffness="6e4" damping="45" springlength="0">
       <joint joint="motor3" coef="0.00847457627118644"/>
       <joint joint="axis3" coef="-1"/>
     </fixed>

@@ -15,12 +15,15 @@ MotorReference motor_reference(const RobotModel& robot, mjData* d, Reference arm
   r.omega.resize(3, n);
   r.torque.resize(3, n);
   std::vector<mjtNum> result(static_cast<std::size_t>(m->nv));
+  std::vector<mjtNum> gravity(static_cast<std::size_t>(m->nv));
   for (Eigen::Index j = 0; j < n; ++j) {
     set_rigid_pose(robot, d, arm.q.col(j));
     for (int i = 0; i < m->nv; ++i) {
       d->qvel[i] = 0.0;
       d->qacc[i] = 0.0;
     }
+    mj_comVel(m, d);
+    mj_rne(m, d, 0, gravity.data());  // static torques: gravity only
     for (int i = 0; i < kAxes; ++i) {
       const Axis& a = robot.axis(i);
       d->qvel[a.link_dof] = arm.qd(i, j);
@@ -33,13 +36,17 @@ MotorReference motor_reference(const RobotModel& robot, mjData* d, Reference arm
     for (int i = 0; i < kAxes; ++i) {
       const Axis& a = robot.axis(i);
       const double N = a.gear_ratio;
-      r.theta(i, j) = N * arm.q(i, j);
-      r.omega(i, j) = N * arm.qd(i, j);
+      const double deflection = gravity[static_cast<std::size_t>(a.link_dof)] / a.stiffness;
+      r.theta(i, j) = N * (arm.q(i, j) + deflection);
       r.torque(i, j) = result[static_cast<std::size_t>(a.motor_dof)] +
                        m->dof_armature[a.motor_dof] * N * arm.qdd(i, j) +
                        result[static_cast<std::size_t>(a.link_dof)] / N;
     }
   }
+  // Velocity feedforward: the derivative of theta_ref (central differences).
+  r.omega.setZero();
+  const double h = arm.sample_time;
+  for (Eigen::Index j = 1; j + 1 < n; ++j) r.omega.col(j) = (r.theta.col(j + 1) - r.theta.col(j - 1)) / (2.0 * h);
   r.arm = std::move(arm);
   return r;
 }
@@ -73,36 +80,33 @@ ArmSimulator::ArmSimulator(const RobotModel& robot, ServoDesign servo, EncoderSp
 void ArmSimulator::set_initial_pose(const Vector3& q0, double settle_time) {
   const mjModel* m = robot_->model();
   mjData* d = initial_.get();
+  const auto ticks = static_cast<Eigen::Index>(std::ceil(settle_time / servo_.sample_time)) + 1;
+  const MotorReference hold = motor_reference(
+      *robot_, scratch_.get(), hold_reference(*robot_, scratch_.get(), q0, ticks, servo_.sample_time));
   mj_resetData(m, d);
-  // Static equilibrium: k (q0 - q) = g(q) with the motors at N q0.
+  // Static equilibrium with the motors at theta_ref: k (theta_ref / N - q) = g(q).
   Vector3 q = q0;
   for (int it = 0; it < 20; ++it) {
     for (int i = 0; i < kAxes; ++i) {
       const Axis& a = robot_->axis(i);
       d->qpos[a.link_qpos] = q[i];
-      d->qpos[a.motor_qpos] = a.gear_ratio * q0[i];
+      d->qpos[a.motor_qpos] = hold.theta(i, 0);
     }
     for (int i = 0; i < m->nv; ++i) d->qvel[i] = 0.0;
     mj_forward(m, d);
     for (int i = 0; i < kAxes; ++i) {
       const Axis& a = robot_->axis(i);
-      q[i] = q0[i] - d->qfrc_bias[a.link_dof] / a.stiffness;
+      q[i] = hold.theta(i, 0) / a.gear_ratio - d->qfrc_bias[a.link_dof] / a.stiffness;
     }
   }
   for (int i = 0; i < kAxes; ++i) d->qpos[robot_->axis(i).link_qpos] = q[i];
   mj_forward(m, d);
   std::array<ServoState, kAxes> servo{};
-  for (int i = 0; i < kAxes; ++i) {
-    servo[static_cast<std::size_t>(i)].last_measurement =
-        robot_->axis(i).gear_ratio * q0[i];
-  }
+  for (int i = 0; i < kAxes; ++i) servo[static_cast<std::size_t>(i)].last_measurement = hold.theta(i, 0);
   initial_servo_ = servo;
   ready_ = true;
-  // Settle under the servo with a hold reference, then record the state.
-  const auto ticks = static_cast<Eigen::Index>(std::ceil(settle_time / servo_.sample_time)) + 1;
-  const MotorReference hold = motor_reference(
-      *robot_, scratch_.get(), hold_reference(*robot_, scratch_.get(), q0, ticks, servo_.sample_time));
-  // run() starts from initial_; its end state (physics and servos) becomes the initial state.
+  // Settle under the servo with the hold reference (noise from a fixed seed); run() starts
+  // from initial_, and its end state (physics and servos) becomes the initial state.
   (void)run(hold, {}, 0x5e771eULL);
   mj_copyData(initial_.get(), m, data_.get());
   initial_servo_ = last_servo_;

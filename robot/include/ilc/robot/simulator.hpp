@@ -20,8 +20,9 @@ namespace ilc::robot {
 /// Motor-side references and feedforward of one trial (3 x n each).
 struct MotorReference {
   Reference arm;             ///< the arm-side reference it came from
-  Eigen::Matrix3Xd theta;    ///< theta_ref = N q_ref (rad, motor)
-  Eigen::Matrix3Xd omega;    ///< velocity feedforward N dq_ref/dt (rad/s, motor)
+  Eigen::Matrix3Xd theta;    ///< theta_ref = N (q_ref + g(q_ref) / k) (rad, motor): the link
+                             ///< reference plus the static gearbox deflection under gravity
+  Eigen::Matrix3Xd omega;    ///< velocity feedforward d theta_ref / dt (rad/s, motor)
   Eigen::Matrix3Xd torque;   ///< torque feedforward (N m, motor): the rigid-body inverse
                              ///< dynamics, J_m N qdd + tau_link / N; no friction, no elasticity
   Eigen::Index samples() const { return arm.samples; }
@@ -45,8 +46,8 @@ class ArmSimulator {
   ArmSimulator(const RobotModel& robot, ServoDesign servo, EncoderSpec encoder);
 
   /// The initial state of every following trial: the static equilibrium with the motors at
-  /// N q0 (the links sag by the gearbox deflection under gravity), then `settle_time` s of
-  /// holding under the servo (noise from a fixed seed), recorded exactly.
+  /// their reference for q0 (which includes the gravity deflection of the gearboxes), then
+  /// `settle_time` s of holding under the servo (noise from a fixed seed), recorded exactly.
   void set_initial_pose(const Vector3& q0, double settle_time = 1.0);
 
   /// Runs one trial from the initial state with the corrections u (one per motor, n samples;
