@@ -15,7 +15,9 @@
 #endif
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <exception>
 #include <iomanip>
@@ -80,6 +82,23 @@ bool bitwise_equal(const VectorXd& a, const VectorXd& b) {
 }
 
 std::string opt(const std::optional<double>& v) { return v ? format_number(*v) : std::string("-"); }
+
+/// Phase timings on stderr when ILC_TIMING is set (for scripts/bench-update.sh).
+class PhaseTimer {
+ public:
+  explicit PhaseTimer(std::ostream& err) : err_(err), on_(std::getenv("ILC_TIMING") != nullptr) {}
+  void operator()(const char* phase) {
+    if (!on_) return;
+    const auto now = std::chrono::steady_clock::now();
+    err_ << "ilc: timing: " << phase << " " << std::chrono::duration<double>(now - last_).count() << " s\n";
+    last_ = now;
+  }
+
+ private:
+  std::ostream& err_;
+  bool on_;
+  std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();
+};
 
 /// Rethrows library argument errors (bad data reaching the algorithm) as input errors.
 template <class F>
@@ -155,8 +174,10 @@ int run_init(const InitOptions& o, std::ostream& out, std::ostream& err) {
 }
 
 int run_update(const UpdateOptions& o, std::ostream& out, std::ostream& err) {
+  PhaseTimer timer(err);
   Store store(o.store);
   const OpenedJob opened = open_job(store);
+  timer("open store and job");
   const Job& job = opened.job;
   const auto names = job.axis_names();
   const Eigen::Index n = job.samples;
@@ -167,6 +188,7 @@ int run_update(const UpdateOptions& o, std::ostream& out, std::ostream& err) {
   std::vector<VectorXd> applied_in;
   if (o.applied) applied_in = read_signals(*o.applied, names, n);
   const std::uint64_t hash = hash_signals(measured);
+  timer("read input CSV");
 
   store.begin();
   try {
@@ -191,6 +213,7 @@ int run_update(const UpdateOptions& o, std::ostream& out, std::ostream& err) {
 
     std::vector<AxisRecord> current;
     if (last) current = store.load(last->trial, static_cast<int>(axes), false);
+    timer("load state");
 
     std::vector<AxisRecord> records(axes);
     std::vector<std::string> clip_notes(axes);
@@ -246,6 +269,7 @@ int run_update(const UpdateOptions& o, std::ostream& out, std::ostream& err) {
       r.next = std::move(state);
     });
 
+    timer("learning step (all axes)");
     bool any_clipped = false;
     for (const auto& note : clip_notes) any_clipped = any_clipped || !note.empty();
     if (any_clipped && o.strict) {
@@ -260,12 +284,15 @@ int run_update(const UpdateOptions& o, std::ostream& out, std::ostream& err) {
     for (const auto& r : records)
       if (r.report.iteration != k) throw Failure(o.store.string() + ": the store is damaged: the axes are at different trials");
     store.record(k, hash, o.force, records);
+    timer("store writes");
     store.commit();
+    timer("commit");
 
     std::vector<VectorXd> outputs;
     outputs.reserve(axes);
     for (const auto& r : records) outputs.push_back(r.output);
     write_signals(o.out, names, outputs, time_step(job));
+    timer("write output CSV");
 
     for (std::size_t a = 0; a < axes; ++a) {
       const auto& r = records[a];

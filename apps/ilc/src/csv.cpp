@@ -4,9 +4,11 @@
 #include "files.hpp"
 #include "numbers.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstring>
+#include <thread>
 
 namespace ilc::app {
 namespace {
@@ -38,6 +40,82 @@ std::string shown(std::string_view s) {
 // Column of position p within the line starting at line_start (1-based).
 std::size_t column_of(const char* line_start, const char* p) {
   return static_cast<std::size_t>(p - line_start) + 1;
+}
+
+unsigned worker_count(Eigen::Index n) {
+  if (n < 50000) return 1;
+  return std::clamp(std::thread::hardware_concurrency(), 1u, 8u);
+}
+
+// Parses one well-formed line of ncols numbers into dest at row; false on anything unusual.
+bool parse_line_fast(const char* f, const char* line_end, std::size_t ncols, const std::vector<double*>& dest,
+                     Eigen::Index row) {
+  if (line_end > f && line_end[-1] == '\r') --line_end;
+  for (std::size_t c = 0; c < ncols; ++c) {
+    const char* fe = static_cast<const char*>(std::memchr(f, ',', static_cast<std::size_t>(line_end - f)));
+    if (!fe) fe = line_end;
+    if ((fe == line_end) != (c + 1 == ncols)) return false;
+    const char* a = f;
+    const char* b = fe;
+    while (a < b && is_blank(*a)) ++a;
+    while (b > a && is_blank(b[-1])) --b;
+    if (a < b && *a == '+') ++a;
+    double v = 0.0;
+    auto res = std::from_chars(a, b, v);
+    if (a == b || res.ec != std::errc() || res.ptr != b || !std::isfinite(v)) return false;
+    if (dest[c]) dest[c][row] = v;
+    f = fe + 1;
+  }
+  return true;
+}
+
+// The data rows of a large file, parsed by several threads. Returns false when the rows are
+// not exactly n well-formed lines; the sequential parser then reports the exact error.
+bool parse_rows_parallel(const char* p, const char* end, Eigen::Index n, std::size_t ncols,
+                         const std::vector<double*>& dest) {
+  const unsigned threads = worker_count(n);
+  if (threads < 2) return false;
+  while (end > p && (end[-1] == '\n' || end[-1] == '\r' || is_blank(end[-1]))) --end;
+  if (end == p) return false;
+  std::vector<const char*> bounds{p};
+  for (unsigned t = 1; t < threads; ++t) {
+    const char* guess = std::max(bounds.back(), p + (end - p) * t / threads);
+    const char* nl = static_cast<const char*>(std::memchr(guess, '\n', static_cast<std::size_t>(end - guess)));
+    bounds.push_back(nl ? nl + 1 : end);
+  }
+  bounds.push_back(end);
+  std::vector<Eigen::Index> rows(threads, 0);
+  std::vector<char> ok(threads, 1);
+  auto run = [&](auto&& body) {
+    std::vector<std::thread> pool;
+    for (unsigned t = 0; t < threads; ++t) pool.emplace_back(body, t);
+    for (auto& th : pool) th.join();
+  };
+  run([&](unsigned t) {
+    const char* b = bounds[t];
+    const char* e = bounds[t + 1];
+    rows[t] = std::count(b, e, '\n') + (t + 1 == threads && e > b ? 1 : 0);
+  });
+  Eigen::Index total = 0;
+  std::vector<Eigen::Index> first(threads);
+  for (unsigned t = 0; t < threads; ++t) first[t] = total, total += rows[t];
+  if (total != n) return false;
+  run([&](unsigned t) {
+    const char* q = bounds[t];
+    const char* e = bounds[t + 1];
+    Eigen::Index row = first[t];
+    while (q < e) {
+      const char* eol = static_cast<const char*>(std::memchr(q, '\n', static_cast<std::size_t>(e - q)));
+      if (!eol) eol = e;
+      if (!parse_line_fast(q, eol, ncols, dest, row)) {
+        ok[t] = 0;
+        return;
+      }
+      ++row;
+      q = eol + 1;
+    }
+  });
+  return std::all_of(ok.begin(), ok.end(), [](char c) { return c != 0; });
 }
 
 }  // namespace
@@ -116,6 +194,7 @@ std::vector<Eigen::VectorXd> parse_signals(std::string_view text, const std::str
   const std::size_t ncols = column_axis.size();
 
   p = eol < end ? eol + 1 : end;
+  if (parse_rows_parallel(p, end, n, ncols, dest)) return out;
   Eigen::Index row = 0;
   while (p < end) {
     ++line;
@@ -184,20 +263,14 @@ std::vector<Eigen::VectorXd> read_signals(const std::filesystem::path& path,
   return parse_signals(read_file(path), path.string(), axes, n, all_required);
 }
 
-std::string format_signals(const std::vector<std::string>& axes,
-                           const std::vector<Eigen::VectorXd>& columns,
-                           std::optional<double> sample_time) {
-  std::string out;
-  const Eigen::Index n = columns.empty() ? 0 : columns.front().size();
-  out.reserve(static_cast<std::size_t>(n) * (columns.size() + (sample_time ? 1 : 0)) * 24 + 64);
-  if (sample_time) out += "time";
-  for (std::size_t a = 0; a < axes.size(); ++a) {
-    if (a > 0 || sample_time) out += ',';
-    out += axes[a];
-  }
-  out += '\n';
+namespace {
+
+// Rows [from, to) as CSV lines.
+void format_rows(std::string& out, const std::vector<Eigen::VectorXd>& columns, std::optional<double> sample_time,
+                 Eigen::Index from, Eigen::Index to) {
+  out.reserve(static_cast<std::size_t>(to - from) * (columns.size() + (sample_time ? 1 : 0)) * 24);
   char buf[32];
-  for (Eigen::Index t = 0; t < n; ++t) {
+  for (Eigen::Index t = from; t < to; ++t) {
     bool first = true;
     if (sample_time) {
       auto r = std::to_chars(buf, buf + sizeof buf, static_cast<double>(t) * *sample_time);
@@ -212,12 +285,45 @@ std::string format_signals(const std::vector<std::string>& axes,
     }
     out += '\n';
   }
+}
+
+// The header and the rows in pieces, formatted by several threads for large signals.
+std::vector<std::string> format_parts(const std::vector<std::string>& axes, const std::vector<Eigen::VectorXd>& columns,
+                                      std::optional<double> sample_time) {
+  const Eigen::Index n = columns.empty() ? 0 : columns.front().size();
+  const unsigned threads = worker_count(n);
+  std::vector<std::string> parts(threads + 1);
+  std::string& header = parts[0];
+  if (sample_time) header += "time";
+  for (std::size_t a = 0; a < axes.size(); ++a) {
+    if (a > 0 || sample_time) header += ',';
+    header += axes[a];
+  }
+  header += '\n';
+  std::vector<std::thread> pool;
+  for (unsigned t = 0; t < threads; ++t) {
+    const Eigen::Index from = n * t / threads, to = n * (t + 1) / threads;
+    if (threads == 1) format_rows(parts[1], columns, sample_time, from, to);
+    else pool.emplace_back([&, t, from, to] { format_rows(parts[t + 1], columns, sample_time, from, to); });
+  }
+  for (auto& th : pool) th.join();
+  return parts;
+}
+
+}  // namespace
+
+std::string format_signals(const std::vector<std::string>& axes,
+                           const std::vector<Eigen::VectorXd>& columns,
+                           std::optional<double> sample_time) {
+  std::string out;
+  for (const auto& part : format_parts(axes, columns, sample_time)) out += part;
   return out;
 }
 
 void write_signals(const std::filesystem::path& path, const std::vector<std::string>& axes,
                    const std::vector<Eigen::VectorXd>& columns, std::optional<double> sample_time) {
-  write_file_atomic(path, format_signals(axes, columns, sample_time));
+  const auto parts = format_parts(axes, columns, sample_time);
+  write_file_atomic(path, std::vector<std::string_view>(parts.begin(), parts.end()));
 }
 
 }  // namespace ilc::app

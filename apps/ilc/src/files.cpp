@@ -55,6 +55,10 @@ void sync_directory(const std::filesystem::path& dir) {
 }
 
 void write_file_atomic(const std::filesystem::path& path, std::string_view contents) {
+  write_file_atomic(path, std::vector<std::string_view>{contents});
+}
+
+void write_file_atomic(const std::filesystem::path& path, const std::vector<std::string_view>& parts) {
   const auto dir = parent_or_dot(path);
   std::string name = path.filename().string();
   name.insert(0, 1, '.');
@@ -68,16 +72,18 @@ void write_file_atomic(const std::filesystem::path& path, std::string_view conte
     ::unlink(tmp.c_str());
     throw Failure(path.string() + ": " + what + " (" + why + ")");
   };
-  const char* p = contents.data();
-  std::size_t left = contents.size();
-  while (left > 0) {
-    ssize_t put = ::write(fd, p, left);
-    if (put < 0) {
-      if (errno == EINTR) continue;
-      fail("write failed");
+  for (const auto contents : parts) {
+    const char* p = contents.data();
+    std::size_t left = contents.size();
+    while (left > 0) {
+      ssize_t put = ::write(fd, p, left);
+      if (put < 0) {
+        if (errno == EINTR) continue;
+        fail("write failed");
+      }
+      p += put;
+      left -= static_cast<std::size_t>(put);
     }
-    p += put;
-    left -= static_cast<std::size_t>(put);
   }
   if (::fchmod(fd, 0644) != 0) fail("chmod failed");
   if (::fsync(fd) != 0) fail("fsync failed");

@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace ilc::app {
 
@@ -14,6 +15,8 @@ std::string read_file(const std::filesystem::path& path);
 /// fsync'ed and renamed over path, then the directory is fsync'ed. A reader (or a crash) sees
 /// the old file or the complete new one, never a part. Throws Failure on I/O errors.
 void write_file_atomic(const std::filesystem::path& path, std::string_view contents);
+/// The same for contents given in pieces (written in order).
+void write_file_atomic(const std::filesystem::path& path, const std::vector<std::string_view>& parts);
 
 /// fsync of a directory, so that a rename or a new entry in it survives a power loss.
 void sync_directory(const std::filesystem::path& dir);

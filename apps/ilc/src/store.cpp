@@ -69,6 +69,8 @@ void configure(Database& db) {
   db.exec("PRAGMA synchronous=FULL");
   db.exec("PRAGMA foreign_keys=ON");
   db.exec("PRAGMA cache_size=-65536");
+  // Large signals are read straight from the mapped file instead of page by page.
+  db.exec("PRAGMA mmap_size=4294967296");
 }
 
 std::filesystem::path checked_existing(const std::filesystem::path& path) {

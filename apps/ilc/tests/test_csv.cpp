@@ -61,3 +61,41 @@ TEST(Numbers, ParseAndFormat) {
 
 }  // namespace
 }  // namespace ilc::app
+
+namespace ilc::app {
+namespace {
+
+// Large files take the multi-threaded path; it must agree with the sequential one exactly and
+// leave error messages to it.
+TEST(Csv, LargeFilesRoundTripAndReportErrorsExactly) {
+  const Eigen::Index n = 120000;
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> d(0.0, 1.0);
+  std::vector<Eigen::VectorXd> cols(3, Eigen::VectorXd(n));
+  for (auto& c : cols)
+    for (Eigen::Index i = 0; i < n; ++i) c[i] = d(rng) * std::pow(10.0, static_cast<double>(i % 40) - 20.0);
+  const std::vector<std::string> names = {"a", "b", "c"};
+  std::string text = format_signals(names, cols, 0.001);
+  std::string small = format_signals(names, {cols[0].head(10), cols[1].head(10), cols[2].head(10)}, 0.001);
+  EXPECT_EQ(text.substr(0, small.size()), small);
+  const auto back = parse_signals(text, "big.csv", names, n);
+  for (int a = 0; a < 3; ++a)
+    for (Eigen::Index i = 0; i < n; ++i) ASSERT_EQ(std::memcmp(&back[a][i], &cols[a][i], 8), 0) << a << " " << i;
+  // Trailing blank lines are fine; a bad value deep inside is reported with its line.
+  EXPECT_NO_THROW(parse_signals(text + "\n\n", "big.csv", names, n));
+  std::string bad = text;
+  std::size_t pos = 0;
+  for (int line = 1; line < 100001; ++line) pos = bad.find('\n', pos) + 1;  // start of line 100001
+  bad.insert(bad.find(',', pos) + 1, "x");
+  try {
+    parse_signals(bad, "big.csv", names, n);
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("big.csv:100001:"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(parse_signals(text, "big.csv", names, n - 1), InputError);
+  EXPECT_THROW(parse_signals(text, "big.csv", names, n + 1), InputError);
+}
+
+}  // namespace
+}  // namespace ilc::app

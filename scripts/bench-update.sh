@@ -1,0 +1,81 @@
+#!/usr/bin/env bash
+# Times one `ilc update` end to end (read the CSV, load the state from the store, one learning
+# step per axis in parallel, one SQLite transaction, write the CSV atomically) at n samples
+# per axis and several axes. Generates its own job and data in a scratch directory.
+#
+#   scripts/bench-update.sh [N=1000000] [AXES=3] [ILC=build/apps/ilc/ilc]
+set -euo pipefail
+n=${1:-1000000}
+axes=${2:-3}
+root="$(cd "$(dirname "$0")/.." && pwd)"
+ilc=${3:-}
+if [[ -z "$ilc" ]]; then
+  for cand in "$root/build/apps/ilc/ilc" "$root/build-app/apps/ilc/ilc"; do
+    [[ -x "$cand" ]] && ilc="$cand" && break
+  done
+fi
+[[ -x "$ilc" ]] || { echo "bench-update: no ilc executable found; build the ilc_cli target or pass its path" >&2; exit 1; }
+ilc=$(realpath "$ilc")
+
+dir=$(mktemp -d "${TMPDIR:-/tmp}/ilc-bench-XXXXXX")
+[[ -n "${ILC_BENCH_KEEP:-}" ]] && echo "keeping $dir" >&2 || trap 'rm -rf "$dir"' EXIT
+cd "$dir"
+
+{
+  echo "samples: $n"
+  echo "sample_time: 0.001"
+  echo "axes:"
+  for ((a = 1; a <= axes; a++)); do
+    cat <<AXIS
+  - name: joint$a
+    model: {num: [0.0, 0.1], den: [1.0, -0.9]}
+    algorithm: adaptive
+    zeta: 1000
+    weight_filter: {order: 2, cutoff: 0.2}
+    p0: 1.0e4
+    r_n: 5.0e-5
+    r_delta_d: 1.0e-6
+    delta_g: 0.5
+    backend: auto
+AXIS
+  done
+} > job.yaml
+
+# Measured data of two trials: a smooth error plus pseudo-noise, 17 significant digits.
+gen() {
+  awk -v n="$n" -v axes="$axes" -v seed="$1" 'BEGIN {
+    srand(seed);
+    h = "joint1"; for (a = 2; a <= axes; a++) h = h ",joint" a; print h;
+    for (t = 0; t < n; t++) {
+      line = "";
+      for (a = 1; a <= axes; a++) {
+        v = sin(t * 0.0001 * a) * exp(-t / n) + 0.01 * (rand() - 0.5);
+        line = line (a > 1 ? "," : "") sprintf("%.17g", v);
+      }
+      print line;
+    }
+  }' > "$2"
+}
+gen 1 y0.csv
+gen 2 y1.csv
+
+# Wall-clock seconds of one command; its output goes to log, a failure stops the script.
+timed() {
+  local start end
+  start=$(date +%s.%N)
+  "$ilc" "$@" >>log 2>&1 || { echo "bench-update: ilc $* failed:" >&2; cat log >&2; exit 1; }
+  end=$(date +%s.%N)
+  awk -v a="$start" -v b="$end" 'BEGIN { printf "%.3f", b - a }'
+}
+t_init=$(timed init job.yaml --store s.db --out u0.csv)
+t_u0=$(timed update --store s.db --measured y0.csv --out u1.csv)
+t_u1=$(timed update --store s.db --measured y1.csv --out u2.csv)
+t_dup=$(timed update --store s.db --measured y1.csv --out u2b.csv)
+
+mb() { echo "$(( $(stat -c %s "$1") / 1000000 )) MB"; }
+echo "ilc update, n = $n samples x $axes axes ($ilc)"
+echo "  measured CSV        $(mb y0.csv), output CSV $(mb u1.csv), store after 2 trials $(mb s.db)"
+echo "  ilc init            ${t_init} s"
+echo "  ilc update trial 0  ${t_u0} s"
+echo "  ilc update trial 1  ${t_u1} s   <- the figure: one update between trials"
+echo "  duplicate submit    ${t_dup} s   (rewrites u_2 without recording)"
