@@ -241,17 +241,20 @@ std::vector<Claim> evaluate_claims(const ComparisonResult& r) {
 
   {  // V-D: no improvement on the arm side.
     std::ostringstream obs;
-    int no_gain = 0, total = 0;
+    int no_gain = 0, stalls = 0, total = 0;
     for (const auto& e : exps) {
       for (int m = 1; m <= 3; ++m) {
         const auto y = series(get(e, "adaptive", m), &IterationRecord::motor_2);
         const auto a = series(get(e, "adaptive", m), &IterationRecord::arm_2);
-        if (y.empty()) continue;
+        if (y.size() < 2) continue;
         const double ry = y.back() / y.front();
         const double ra = a.back() / a.front();
+        const double ra1 = a.back() / a[1];
         no_gain += ra > 0.9;
+        stalls += ra1 > 0.9;
         ++total;
-        obs << e << " m" << m << ": motor " << fixed(ry, 2) << ", arm " << fixed(ra, 2) << "; ";
+        obs << e << " m" << m << ": motor " << fixed(ry, 2) << ", arm " << fixed(ra, 2) << " (arm from k=1: "
+            << fixed(ra1, 2) << "); ";
       }
     }
     for (const auto& p : r.paths) {
@@ -259,9 +262,12 @@ std::vector<Claim> evaluate_claims(const ComparisonResult& r) {
         obs << p.experiment << " path error k=" << p.iteration << " max " << fixed(p.max_mm, 3) << " mm; ";
       }
     }
-    obs << "(ratios |.|_2 at k=" << K - 1 << " over k=0, adaptive ILC).";
+    obs << "(ratios of |.|_2 at k=" << K - 1 << " to k=0, adaptive ILC). The arm side gains only in the first "
+           "iteration(s) and then stays at a floor set mostly by the gearbox deflection under the inertial "
+           "torques, which the motor-side measurement does not see.";
+    const std::string v = no_gain == total ? "agrees" : stalls == total ? "partly" : "does not agree";
     claims.push_back({"V-D", "No improvement can be shown on the arm side (the ILC sees only motor-side measurements).",
-                      obs.str(), verdict_of(no_gain, total)});
+                      obs.str(), v});
   }
 
   {  // VI: adaptive better than the traditional ILC.
@@ -480,6 +486,20 @@ void write_markdown(const ComparisonResult& r, const std::vector<Claim>& claims,
     f << "| " << cell(c.section) << " | " << cell(c.claim) << " | " << cell(c.observed) << " | **" << c.verdict << "** |\n";
   }
 
+  f << "\n## Where the simulation differs from the paper's experiment\n\n"
+       "- The servo: the P position loop runs at the ILC sample time (4 ms) but the PI velocity loop at "
+       "0.5 ms, as in industrial drives. With the whole servo at 4 ms the velocity loop cannot be closed "
+       "much above 100 rad/s on the rotor inertia without losing stability to the sampling delay, and the "
+       "position gain would have to drop to a few 1/s (docs/robot-experiment.md).\n"
+       "- The path follows the character of Fig. 4 (lines and arcs in a plane, 728 mm), not its exact "
+       "geometry, which the paper does not give; p1 is taken as the wrist centre, with the wrist fixed.\n"
+       "- The arm is a simulation with parameters from public data and physics, not the real IRB1400; "
+       "in particular the lightly damped link modes at 9-21 Hz lie inside the learning band "
+       "(Q and W_u cut at 0.2 of Nyquist = 25 Hz).\n"
+       "- The ILCs of the three motors run at the same time, as in the paper; axes 2 and 3 are "
+       "dynamically coupled, so each motor's learning changes the others' disturbance.\n"
+       "- r_n = 5e-5 and r_Delta_d = 1e-6 were kept in the paper's values although the signals here are "
+       "in motor radians (see Setup).\n";
   f << "\n## Motor-side error per iteration (|y_k|_2, measured)\n\n";
   for (const auto& c : r.cases) {
     f << "### " << c.name << "\n\n| algorithm | motor | k=0 | k=1 | k=" << std::min(5, K - 1) << " | k=" << K - 1
