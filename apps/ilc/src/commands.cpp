@@ -24,6 +24,7 @@
 #include <ostream>
 #include <sstream>
 #include <thread>
+#include <unistd.h>
 
 namespace ilc::app {
 namespace {
@@ -42,6 +43,20 @@ OpenedJob open_job(Store& store) {
     throw Failure(store.path() + ": the store is damaged: " + std::to_string(j.references.size()) +
                   " axes stored, the job has " + std::to_string(j.job.axes.size()));
   return j;
+}
+
+/// An output file must be creatable: checked before the store is touched, so that a typo in
+/// --out never leaves a recorded trial without its output.
+void require_writable_output(const std::filesystem::path& out, const char* option) {
+  const auto dir = out.parent_path().empty() ? std::filesystem::path(".") : out.parent_path();
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec))
+    throw InputError(std::string(option) + " " + out.string() + ": directory " + dir.string() +
+                     " does not exist, expected an existing directory");
+  if (std::filesystem::is_directory(out, ec))
+    throw InputError(std::string(option) + " " + out.string() + ": is a directory, expected a file name");
+  if (::access(dir.c_str(), W_OK) != 0)
+    throw InputError(std::string(option) + " " + out.string() + ": directory " + dir.string() + " is not writable");
 }
 
 std::optional<double> time_step(const Job& job) {
@@ -114,6 +129,7 @@ auto library_call(const std::string& context, F&& f) {
 
 int run_init(const InitOptions& o, std::ostream& out, std::ostream& err) {
   const std::string text = read_file(o.job);
+  require_writable_output(o.out, "--out");
   const Job job = parse_job(text, o.job.string());
   const auto names = job.axis_names();
   const Eigen::Index n = job.samples;
@@ -184,6 +200,7 @@ int run_update(const UpdateOptions& o, std::ostream& out, std::ostream& err) {
   const std::size_t axes = job.axes.size();
 
   // All input is read and checked before the store is touched.
+  require_writable_output(o.out, "--out");
   std::vector<VectorXd> measured = read_signals(o.measured, names, n);
   std::vector<VectorXd> applied_in;
   if (o.applied) applied_in = read_signals(*o.applied, names, n);
@@ -398,6 +415,7 @@ int run_rollback(const RollbackOptions& o, std::ostream& out, std::ostream& err)
   Store store(o.store);
   const OpenedJob opened = open_job(store);
   const Job& job = opened.job;
+  if (o.out) require_writable_output(*o.out, "--out");
   if (o.to < -1) throw InputError("--to " + std::to_string(o.to) + ": out of range, expected -1 (back to u0) or a recorded trial");
   store.begin();
   try {

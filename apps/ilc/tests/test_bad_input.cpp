@@ -79,6 +79,7 @@ const std::vector<Case>& cases() {
       {"OtherSqlite", "store_other", "", "s.db: not an ilc store (an SQLite file without the ilc application id)"},
       {"NewerSchema", "store_newer", "", "s.db: store schema version 99 was written by a newer ilc, expected version 1 or older"},
       {"MissingStore", "store_missing", "", "missing.db: no such store"},
+      {"OutputDirectoryMissing", "update_outdir", "", "--out nodir/u2.csv: directory nodir does not exist"},
   };
   return c;
 }
@@ -115,6 +116,9 @@ TEST_P(BadInput, ExitsWithStatus2OneLineAndLeavesTheStoreUnchanged) {
     args = {"update", "--store", "s.db", "--measured", "y2.csv", "--applied", "a.csv", "--out", "u2.csv"};
   } else if (c.command == "update_missing") {
     args = {"update", "--store", "s.db", "--measured", "nope.csv", "--out", "u2.csv"};
+  } else if (c.command == "update_outdir") {
+    write_text(dir / "y.csv", "joint1,joint2\n1,2\n1,2\n1,2\n1,2\n1,2\n");
+    args = {"update", "--store", "s.db", "--measured", "y.csv", "--out", "nodir/u2.csv"};
   } else if (c.command == "init") {
     write_text(dir / "job.yaml", c.file);
     store = dir / "new.db";
