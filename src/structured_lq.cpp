@@ -35,7 +35,7 @@ namespace {
 
 /// Relative change per step of (P_t, K_t, Sigma_t) below which the Riccati recursion counts as
 /// stationary, and how many consecutive steps it has to stay there.
-constexpr double kStationaryTolerance = 1e-15;
+constexpr double kStationaryTolerance = 1e-17;
 constexpr int kStationaryWindow = 32;
 
 /// Largest model order with an unrolled (fixed-size) kernel; larger orders use a generic loop.
@@ -178,60 +178,62 @@ struct Factorisation {
   Eigen::Index stored() const { return static_cast<Eigen::Index>(inv_sigma.size()); }
 };
 
-Factorisation factorise(const Polynomials& f, double zeta, Eigen::Index n) {
+Factorisation factorise(const Polynomials& f, double zeta_in, Eigen::Index n) {
+  using Real = long double;
   const int m = f.m;
+  const Real zeta = zeta_in;
   Factorisation fac;
   fac.m = m;
   fac.a.assign(f.a.begin() + 1, f.a.end());
-  const double D = f.b[0];
-  std::vector<double> B(m);
-  for (int i = 0; i < m; ++i) B[i] = f.b[i + 1] - f.a[i + 1] * D;
+  const Real D = f.b[0];
+  std::vector<Real> a(fac.a.begin(), fac.a.end()), B(m);
+  for (int i = 0; i < m; ++i) B[i] = f.b[i + 1] - a[i] * D;
 
   if (m == 0) {  // static gain: S = (1 + zeta D^2) I
-    fac.inv_sigma_inf = 1.0 / (1.0 + zeta * D * D);
+    fac.inv_sigma_inf = static_cast<double>(1 / (1 + zeta * D * D));
     return fac;
   }
 
   // P (m x m, row-major), work arrays; no allocation inside the loop.
   const auto idx = [m](int i, int j) { return static_cast<std::size_t>(i) * m + j; };
-  std::vector<double> P(static_cast<std::size_t>(m) * m, 0.0), AP(P.size()), Pn(P.size());
-  std::vector<double> K(m), K_prev(m, 0.0), c(m), r(m);
-  double sigma_prev = 0.0;
+  std::vector<Real> P(static_cast<std::size_t>(m) * m, 0.0), AP(P.size()), Pn(P.size());
+  std::vector<Real> K(m), K_prev(m, 0.0), c(m), r(m);
+  Real sigma_prev = 0;
   int quiet = 0;
   fac.gains.reserve(static_cast<std::size_t>(std::min<Eigen::Index>(n, 4096)) * m);
   fac.inv_sigma.reserve(static_cast<std::size_t>(std::min<Eigen::Index>(n, 4096)));
 
   for (Eigen::Index t = 0; t < n; ++t) {
     // Sigma_t = P_00 + zeta D^2 + 1,  K_t = (A P e_1 + zeta B D) / Sigma_t.
-    const double sigma = P[idx(0, 0)] + zeta * D * D + 1.0;
+    const Real sigma = P[idx(0, 0)] + zeta * D * D + 1;
     for (int i = 0; i < m; ++i) {
-      const double next = i + 1 < m ? P[idx(i + 1, 0)] : 0.0;
-      K[i] = (next - fac.a[i] * P[idx(0, 0)] + zeta * B[i] * D) / sigma;
+      const Real next = i + 1 < m ? P[idx(i + 1, 0)] : 0;
+      K[i] = (next - a[i] * P[idx(0, 0)] + zeta * B[i] * D) / sigma;
     }
-    fac.gains.insert(fac.gains.end(), K.begin(), K.end());
-    fac.inv_sigma.push_back(1.0 / sigma);
+    for (int i = 0; i < m; ++i) fac.gains.push_back(static_cast<double>(K[i]));
+    fac.inv_sigma.push_back(static_cast<double>(1 / sigma));
 
     // Joseph form: P' = Abar P Abar^T + zeta r r^T + K K^T, Abar = A - K e_1^T (its first
     // column is -c, c_i = a_{i+1} + K_i, the rest a shift), r = B - K D.
     for (int i = 0; i < m; ++i) {
-      c[i] = fac.a[i] + K[i];
+      c[i] = a[i] + K[i];
       r[i] = B[i] - K[i] * D;
     }
     for (int i = 0; i < m; ++i)  // AP = Abar P
       for (int j = 0; j < m; ++j)
-        AP[idx(i, j)] = (i + 1 < m ? P[idx(i + 1, j)] : 0.0) - c[i] * P[idx(0, j)];
-    double norm_p = 0.0, norm_dp = 0.0;
+        AP[idx(i, j)] = (i + 1 < m ? P[idx(i + 1, j)] : 0) - c[i] * P[idx(0, j)];
+    Real norm_p = 0, norm_dp = 0;
     for (int i = 0; i < m; ++i) {
       for (int j = 0; j <= i; ++j) {  // (Abar P Abar^T)_ij = AP_i,j+1 - c_j AP_i,0
-        const double v = (j + 1 < m ? AP[idx(i, j + 1)] : 0.0) - c[j] * AP[idx(i, 0)] +
+        const Real v = (j + 1 < m ? AP[idx(i, j + 1)] : 0) - c[j] * AP[idx(i, 0)] +
                          zeta * r[i] * r[j] + K[i] * K[j];
         Pn[idx(i, j)] = v;
       }
     }
     for (int i = 0; i < m; ++i) {
       for (int j = 0; j <= i; ++j) {  // symmetrise from the lower triangle
-        const double v = Pn[idx(i, j)];
-        const double w = i == j ? 1.0 : 2.0;
+        const Real v = Pn[idx(i, j)];
+        const Real w = i == j ? 1 : 2;
         norm_dp += w * (v - P[idx(i, j)]) * (v - P[idx(i, j)]);
         norm_p += w * v * v;
         P[idx(i, j)] = v;
@@ -245,14 +247,14 @@ Factorisation factorise(const Polynomials& f, double zeta, Eigen::Index n) {
     }
 
     // Stationarity of (P_t, K_t, Sigma_t): relative change per step.
-    double norm_k = 0.0, norm_dk = 0.0;
+    Real norm_k = 0, norm_dk = 0;
     for (int i = 0; i < m; ++i) {
       norm_k = std::max(norm_k, std::abs(K[i]));
       norm_dk = std::max(norm_dk, std::abs(K[i] - K_prev[i]));
     }
-    const double change =
-        std::max({norm_p > 0.0 ? std::sqrt(norm_dp / norm_p) : 0.0,
-                  norm_k > 0.0 ? norm_dk / norm_k : 0.0, std::abs(sigma - sigma_prev) / sigma});
+    const Real change =
+        std::max({norm_p > 0 ? std::sqrt(norm_dp / norm_p) : Real(0),
+                  norm_k > 0 ? norm_dk / norm_k : Real(0), std::abs(sigma - sigma_prev) / sigma});
     quiet = t > 0 && change <= kStationaryTolerance ? quiet + 1 : 0;
     K_prev = K;
     sigma_prev = sigma;
