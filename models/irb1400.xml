@@ -82,8 +82,8 @@
   </worldbody>
 
   <!-- Elastic gearboxes, gear ratio 118:1 (coef 1/118 on the motor). Stiffness (N m/rad) and
-       damping (N m s/rad) on the arm side: cycloid reducers of this size are rated at
-       1.7e5-3.7e5 N m/rad (49-108 N m/arcmin); with bearings, shafts and structure the drive
+       damping (N m s/rad) on the arm side: cycloid reducers of this size are rated at roughly
+       1.7e5-3.7e5 N m/rad (about 50-110 N m/arcmin); with bearings, shafts and structure the drive
        train is taken at about half of that. The arm's lowest modes with the motors held are
        then at 9-19 Hz, the motor-torque-to-motor-speed resonances at 22-30 Hz; damping about
        5 % of critical on the latter. See docs/robot-experiment.md. -->

@@ -283,7 +283,8 @@ ComparisonResult run_comparison(const ExperimentOptions& options) {
   ComparisonResult result;
   result.robot_source = robot.source();
   result.options = options;
-  result.threads = static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 2u));
+  // The 8 runs are independent: one thread per core, at most one per run.
+  result.threads = static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 8u));
   const ServoDesign servo;
   const EncoderSpec encoder;
   result.servo = servo;

@@ -236,7 +236,7 @@ std::vector<Claim> evaluate_claims(const ComparisonResult& r) {
     claims.push_back({"V-D, IV-A",
                       "A too large r_Delta_d dominates r_Delta,k: the algorithm loses its adaptivity and kappa_k "
                       "decreases like 1/(k+1).",
-                      obs.str(), "partly"});
+                      obs.str(), dev_inv < 0.05 ? "agrees" : dev_kal < 0.05 ? "partly" : "does not agree"});
   }
 
   {  // V-D: no improvement on the arm side.
