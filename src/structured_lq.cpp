@@ -21,7 +21,7 @@
 //   K_t     = (A P_t C^T + zeta B D) / Sigma_t
 //   P_{t+1} = Abar_t P_t Abar_t^T + zeta (B - K_t D)(B - K_t D)^T + K_t K_t^T,  Abar_t = A - K_t C
 // depends only on the design and is run once, in the constructor. (K_t, Sigma_t) are stored
-// until they are stationary (see kStationaryTolerance), then one constant pair.
+// until they are stationary (see kBlock), then one constant pair.
 #include "ilc/lq.hpp"
 
 #include <algorithm>
@@ -33,10 +33,17 @@
 namespace ilc {
 namespace {
 
-/// Relative change per step of (P_t, K_t, Sigma_t) below which the Riccati recursion counts as
-/// stationary, and how many consecutive steps it has to stay there.
-constexpr double kStationaryTolerance = 1e-17;
-constexpr int kStationaryWindow = 32;
+/// Stationarity of the Riccati recursion, judged once per block of kBlock steps from the largest
+/// relative change per step of (P_t, K_t, Sigma_t) in the block, c_b, and the spectral radius
+/// rho of the closed-loop matrix Abar_t (the changes decay like rho^(2t)):
+///  - converged:  c_b / (1 - rho^2) <= kTailTolerance (the sum of all later changes is below
+///    double rounding), or
+///  - stagnated:  c_b <= kFloorCap and c_b has not halved over the blocks in which it should
+///    have fallen by 4x at rate rho^2: the change is then the rounding floor of the recursion,
+///    and the error the freeze adds is of the size the recursion's own rounding already has.
+constexpr int kBlock = 64;
+constexpr double kTailTolerance = 1e-17;
+constexpr double kFloorCap = 1e-12;
 
 /// Largest model order with an unrolled (fixed-size) kernel; larger orders use a generic loop.
 constexpr int kMaxFixedOrder = 12;
@@ -178,6 +185,32 @@ struct Factorisation {
   Eigen::Index stored() const { return static_cast<Eigen::Index>(inv_sigma.size()); }
 };
 
+/// rho(Abar) estimated from above as |Abar^kBlock|_F^(1/kBlock) (Gelfand's formula), Abar the
+/// closed-loop matrix with first column -c and a shift above the diagonal.
+template <class Real>
+double spectral_radius_estimate(const std::vector<Real>& c, std::vector<double>& power,
+                                std::vector<double>& square) {
+  const int m = static_cast<int>(c.size());
+  std::fill(power.begin(), power.end(), 0.0);
+  for (int i = 0; i < m; ++i) {
+    power[static_cast<std::size_t>(i) * m] = -static_cast<double>(c[i]);
+    if (i + 1 < m) power[static_cast<std::size_t>(i) * m + i + 1] = 1.0;
+  }
+  static_assert((kBlock & (kBlock - 1)) == 0, "kBlock must be a power of two");
+  for (int p = 1; p < kBlock; p *= 2) {
+    for (int i = 0; i < m; ++i)
+      for (int j = 0; j < m; ++j) {
+        double sum = 0.0;
+        for (int l = 0; l < m; ++l) sum += power[i * m + l] * power[l * m + j];
+        square[static_cast<std::size_t>(i) * m + j] = sum;
+      }
+    power.swap(square);
+  }
+  double norm = 0.0;
+  for (const double v : power) norm += v * v;
+  return std::pow(std::sqrt(norm), 1.0 / kBlock);
+}
+
 Factorisation factorise(const Polynomials& f, double zeta_in, Eigen::Index n) {
   using Real = long double;
   const int m = f.m;
@@ -199,7 +232,9 @@ Factorisation factorise(const Polynomials& f, double zeta_in, Eigen::Index n) {
   std::vector<Real> P(static_cast<std::size_t>(m) * m, 0.0), AP(P.size()), Pn(P.size());
   std::vector<Real> K(m), K_prev(m, 0.0), c(m), r(m);
   Real sigma_prev = 0;
-  int quiet = 0;
+  Real block_change = 0;
+  std::vector<double> block_history;
+  std::vector<double> power(P.size()), square(P.size());
   fac.gains.reserve(static_cast<std::size_t>(std::min<Eigen::Index>(n, 4096)) * m);
   fac.inv_sigma.reserve(static_cast<std::size_t>(std::min<Eigen::Index>(n, 4096)));
 
@@ -255,10 +290,25 @@ Factorisation factorise(const Polynomials& f, double zeta_in, Eigen::Index n) {
     const Real change =
         std::max({norm_p > 0 ? std::sqrt(norm_dp / norm_p) : Real(0),
                   norm_k > 0 ? norm_dk / norm_k : Real(0), std::abs(sigma - sigma_prev) / sigma});
-    quiet = t > 0 && change <= kStationaryTolerance ? quiet + 1 : 0;
+    if (t > 0) block_change = std::max(block_change, change);
     K_prev = K;
     sigma_prev = sigma;
-    if (quiet >= kStationaryWindow) break;
+    if ((t + 1) % kBlock == 0) {
+      const double rho = spectral_radius_estimate(c, power, square);
+      const double cb = static_cast<double>(block_change);
+      block_history.push_back(cb);
+      block_change = 0;
+      if (rho < 1.0) {
+        const double decay = std::pow(rho, 2.0 * kBlock);  // predicted factor per block
+        if (cb / (1.0 - rho * rho) <= kTailTolerance) break;
+        const std::size_t span =
+            decay < 0.25 ? 1
+                         : static_cast<std::size_t>(
+                               std::ceil(std::log(0.25) / std::log(std::min(decay, 0.999999))));
+        const std::size_t b = block_history.size() - 1;
+        if (cb <= kFloorCap && b >= span && cb >= 0.5 * block_history[b - span]) break;
+      }
+    }
   }
   fac.gain_inf.assign(fac.gains.end() - m, fac.gains.end());
   fac.inv_sigma_inf = fac.inv_sigma.back();
