@@ -6,7 +6,8 @@ usage: plot_experiment.py DIR   (DIR holds iterations.csv and path.csv; the PNGs
 fig5_kappa.png        kappa_k per motor, adaptive ILC (the paper's Fig. 5), with the run that
                       uses a too large r_Delta_d dashed
 fig6_motor_error.png  |y_k|_inf and |y_k|_2 of the motor-side error per iteration for the three
-                      algorithms (Fig. 6): rows motors, columns exp 1 inf, exp 1 2, exp 2 inf, exp 2 2
+                      algorithms (Fig. 6): rows motors, columns exp 1 inf, exp 1 2, exp 2 inf, exp 2 2;
+                      dotted: the fixed gain with only that motor learning
 arm_vs_motor.png      motor-side beside arm-side |.|_2 per iteration, and the wrist-centre path error
 """
 import csv
@@ -19,9 +20,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 MARKERS = {"adaptive": ("x", "C0"), "fixed_gain": ("o", "C1"), "traditional": ("D", "C2"),
-           "adaptive_large_rdd": ("+", "C3")}
+           "adaptive_large_rdd": ("+", "C3"), "fixed_gain_alone": ("o", "C1")}
 LABELS = {"adaptive": "adaptive", "fixed_gain": "adaptive, kappa = 0.99 fixed",
-          "traditional": "traditional (14)", "adaptive_large_rdd": "adaptive, too large r_Delta_d"}
+          "traditional": "traditional (14)", "adaptive_large_rdd": "adaptive, too large r_Delta_d",
+          "fixed_gain_alone": "kappa = 0.99 fixed, this motor learning alone"}
 
 
 def read(path):
@@ -65,10 +67,14 @@ def main(out):
         for m in (1, 2, 3):
             for c, (field, name) in enumerate((("motor_inf", "|y|_inf"), ("motor_2", "|y|_2"))):
                 ax = axes[m - 1][2 * j + c]
-                for alg in ("adaptive", "fixed_gain", "traditional"):
+                for alg in ("adaptive", "fixed_gain", "traditional", "fixed_gain_alone"):
                     k, v = series(rows, e, alg, m, field)
+                    if not k:
+                        continue
                     mk, col = MARKERS[alg]
-                    ax.semilogy(k, v, "-" + mk, color=col, label=LABELS[alg], markersize=4)
+                    style = ":" if alg == "fixed_gain_alone" else "-"
+                    ax.semilogy(k, v, style + mk, color=col, label=LABELS[alg], markersize=4,
+                                mfc="none" if alg == "fixed_gain_alone" else col)
                 ax.set_title(f"{e}, motor {m}: {name}", fontsize=9)
                 ax.grid(True, which="both", alpha=0.3)
                 if m == 3:

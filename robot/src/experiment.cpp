@@ -37,6 +37,7 @@ std::string algorithm_name(Algorithm a) {
     case Algorithm::fixed_gain: return "fixed_gain";
     case Algorithm::traditional: return "traditional";
     case Algorithm::adaptive_large_r_delta_d: return "adaptive_large_rdd";
+    case Algorithm::fixed_gain_alone: return "fixed_gain_alone";
   }
   return "unknown";
 }
@@ -175,6 +176,7 @@ std::unique_ptr<LearningAlgorithm> make_algorithm(Algorithm a, const Prepared& p
       k.rule = GainRule::adaptive;
       return std::make_unique<KalmanIlc>(p.lq[ii], k);
     case Algorithm::fixed_gain:
+    case Algorithm::fixed_gain_alone:
       k.rule = GainRule::fixed;
       k.kappa = 0.99;
       return std::make_unique<KalmanIlc>(p.lq[ii], k);
@@ -196,7 +198,8 @@ struct RunOutput {
   std::vector<PathRecord> paths;
 };
 
-RunOutput run_one(const RobotModel& robot, const Prepared& p, int index, Algorithm a,
+// One run of K trials; `alone` in 0..2 lets only that motor learn (its records only).
+RunOutput run_one(const RobotModel& robot, const Prepared& p, int index, Algorithm a, int alone,
                   const ExperimentOptions& options, const ServoDesign& servo,
                   const EncoderSpec& encoder, Progress& progress) {
   ArmSimulator sim(robot, servo, encoder);
@@ -213,9 +216,12 @@ RunOutput run_one(const RobotModel& robot, const Prepared& p, int index, Algorit
   RunOutput out;
   for (int k = 0; k < options.iterations; ++k) {
     std::array<Vector, kAxes> u;
-    for (int i = 0; i < kAxes; ++i) u[static_cast<std::size_t>(i)] = states[static_cast<std::size_t>(i)].u;
+    for (int i = 0; i < kAxes; ++i) {
+      if (alone < 0 || alone == i) u[static_cast<std::size_t>(i)] = states[static_cast<std::size_t>(i)].u;
+    }
     const TrialOutput trial = sim.run(p.reference, u, seed_for(options.seed, index, k));
     for (int i = 0; i < kAxes; ++i) {
+      if (alone >= 0 && alone != i) continue;
       const auto ii = static_cast<std::size_t>(i);
       const TrialReport rep = algs[ii]->step(states[ii], trial.measured[ii]);
       IterationRecord r;
@@ -234,6 +240,7 @@ RunOutput run_one(const RobotModel& robot, const Prepared& p, int index, Algorit
       r.arm_2 = trial.arm[ii].norm();
       out.iterations.push_back(r);
     }
+    if (alone >= 0) continue;  // the path of a one-motor run says nothing about the algorithm
     PathRecord pr;
     pr.experiment = p.spec.name;
     pr.algorithm = name;
@@ -242,7 +249,8 @@ RunOutput run_one(const RobotModel& robot, const Prepared& p, int index, Algorit
     pr.rms_mm = 1e3 * std::sqrt(trial.path_error.squaredNorm() / static_cast<double>(trial.path_error.size()));
     pr.saturated_ticks = trial.saturated_ticks;
     out.paths.push_back(pr);
-    progress.tick(p.spec.name + " " + name + " iteration " + std::to_string(k));
+    progress.tick(p.spec.name + " " + name + (alone >= 0 ? " motor " + std::to_string(alone + 1) : "") +
+                  " iteration " + std::to_string(k));
   }
   return out;
 }
@@ -283,7 +291,7 @@ ComparisonResult run_comparison(const ExperimentOptions& options) {
   ComparisonResult result;
   result.robot_source = robot.source();
   result.options = options;
-  // The 8 runs are independent: one thread per core, at most one per run.
+  // The 14 runs are independent: one thread per core, at most one per run.
   result.threads = static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 8u));
   const ServoDesign servo;
   const EncoderSpec encoder;
@@ -297,7 +305,9 @@ ComparisonResult run_comparison(const ExperimentOptions& options) {
   const int ncases = static_cast<int>(cases.size());
   Progress progress;
   progress.sink = options.progress;
-  progress.total = ncases * kAxes + ncases * static_cast<int>(kAlgorithms.size()) * options.iterations;
+  // Jobs per experiment: the four algorithms, then fixed_gain_alone for each motor.
+  const int per_case = static_cast<int>(kAlgorithms.size()) + kAxes;
+  progress.total = ncases * kAxes + ncases * per_case * options.iterations;
 
   std::vector<Prepared> prepared(cases.size());
   parallel_for(ncases, result.threads, [&](int c) {
@@ -305,14 +315,17 @@ ComparisonResult run_comparison(const ExperimentOptions& options) {
         prepare(robot, cases[static_cast<std::size_t>(c)], c, options, servo, encoder, progress);
   });
 
-  const int njobs = ncases * static_cast<int>(kAlgorithms.size());
+  const int njobs = ncases * per_case;
   std::vector<RunOutput> outputs(static_cast<std::size_t>(njobs));
-  // Longest runs (experiment 1, the longer trial) first for a better balance on two threads.
+  // Experiment 1 (the longer trial) first for a better balance on two threads.
   parallel_for(njobs, result.threads, [&](int j) {
-    const int c = j / static_cast<int>(kAlgorithms.size());
-    const Algorithm a = kAlgorithms[static_cast<std::size_t>(j % static_cast<int>(kAlgorithms.size()))];
-    outputs[static_cast<std::size_t>(j)] =
-        run_one(robot, prepared[static_cast<std::size_t>(c)], c, a, options, servo, encoder, progress);
+    const int c = j / per_case;
+    const int r = j % per_case;
+    const int nalg = static_cast<int>(kAlgorithms.size());
+    const Algorithm a = r < nalg ? kAlgorithms[static_cast<std::size_t>(r)] : Algorithm::fixed_gain_alone;
+    const int alone = r < nalg ? -1 : r - nalg;
+    outputs[static_cast<std::size_t>(j)] = run_one(robot, prepared[static_cast<std::size_t>(c)], c, a, alone,
+                                                   options, servo, encoder, progress);
   });
 
   for (const Prepared& p : prepared) {

@@ -145,6 +145,32 @@ std::vector<Claim> evaluate_claims(const ComparisonResult& r) {
                       obs.str(), v});
   }
 
+  {  // V-D, the fixed gain with one motor learning at a time.
+    std::ostringstream obs;
+    int grows = 0, total = 0;
+    bool m1e1 = false;
+    for (const auto& e : exps) {
+      for (int m = 1; m <= 3; ++m) {
+        const auto y = series(get(e, "fixed_gain_alone", m), &IterationRecord::motor_2);
+        if (y.empty()) continue;
+        const auto it = std::min_element(y.begin(), y.end());
+        const int kmin = static_cast<int>(it - y.begin());
+        const double growth = y.back() / *it;
+        const bool g = growth > 1.5 && kmin < K - 1;
+        grows += g;
+        ++total;
+        if (e == exps.front() && m == 1) m1e1 = g;
+        obs << e << " m" << m << ": min " << fixed(*it, 4) << " at k=" << kmin << ", last/min " << fixed(growth, 2)
+            << "; ";
+      }
+    }
+    obs << "grows in " << grows << " of " << total << " when each motor learns alone.";
+    claims.push_back({"V-D (diagnostic)",
+                      "The same fixed-gain claim, with one motor learning at a time (the others' corrections zero): "
+                      "is the non-robust case motor 1 of experiment 1?",
+                      obs.str(), m1e1 && grows == 1 ? "agrees" : m1e1 ? "partly" : "does not agree"});
+  }
+
   {  // V-D: kappa large at first, then decreasing.
     int ok = 0, total = 0;
     std::ostringstream obs;
@@ -504,7 +530,7 @@ void write_markdown(const ComparisonResult& r, const std::vector<Claim>& claims,
   for (const auto& c : r.cases) {
     f << "### " << c.name << "\n\n| algorithm | motor | k=0 | k=1 | k=" << std::min(5, K - 1) << " | k=" << K - 1
       << " | min (at k) | \\|y\\|_inf k=0 | \\|y\\|_inf k=" << K - 1 << " | kappa_" << K - 1 << " |\n|---|---|---|---|---|---|---|---|---|---|\n";
-    for (const std::string a : {"adaptive", "fixed_gain", "traditional", "adaptive_large_rdd"}) {
+    for (const std::string a : {"adaptive", "fixed_gain", "traditional", "adaptive_large_rdd", "fixed_gain_alone"}) {
       for (int m = 1; m <= 3; ++m) {
         auto it = runs.find({c.name, a, m});
         if (it == runs.end()) continue;
@@ -524,7 +550,7 @@ void write_markdown(const ComparisonResult& r, const std::vector<Claim>& claims,
   f << "## Arm side beside motor side (|.|_2 at k = 0 and k = " << K - 1 << ")\n\n| experiment | algorithm | motor | motor side | arm side |\n|---|---|---|---|---|\n";
   for (const auto& [key, v] : runs) {
     const auto& [e, a, m] = key;
-    if (a == "adaptive_large_rdd") continue;
+    if (a == "adaptive_large_rdd" || a == "fixed_gain_alone") continue;
     f << "| " << e << " | " << a << " | " << m << " | " << fixed(v.front()->motor_2, 4) << " -> " << fixed(v.back()->motor_2, 4)
       << " | " << fixed(v.front()->arm_2, 4) << " -> " << fixed(v.back()->arm_2, 4) << " |\n";
   }

@@ -102,7 +102,8 @@ TEST(Experiment, WritesTheOutputFolder) {
   std::string line;
   int lines = 0;
   while (std::getline(csv, line)) ++lines;
-  EXPECT_EQ(lines, 1 + 2 * 4 * 3 * 4);  // header + experiments x algorithms x motors x iterations
+  // header + experiments x (4 algorithms x 3 motors + 3 one-motor runs) x iterations
+  EXPECT_EQ(lines, 1 + 2 * (4 * 3 + 3) * 4);
   std::filesystem::remove_all(dir);
 }
 

@@ -2,6 +2,9 @@
 // models, then 2 experiments x 3 algorithms (plus an adaptive run with a too large r_Delta_d)
 // x K iterations on the simulated arm, every trial from the same initial state.
 //
+// Runs: per experiment the four algorithms on all three motors at once, plus three runs of the
+// fixed-gain design with one motor learning at a time.
+//
 // Units: the measured signal y_k of each motor is the motor-side position error
 // (encoder - reference) in motor radians; the ILC correction u is in motor radians and is
 // added to the motor position reference. Arm-side errors are N (q - q_ref), also in motor
@@ -49,8 +52,10 @@ struct ExperimentCase {
 /// (1300, 100, 660) mm at 100 mm/s and (600, 250, 800) mm at 250 mm/s.
 std::vector<ExperimentCase> paper_experiments();
 
-/// The algorithms compared, in report order.
-enum class Algorithm { adaptive, fixed_gain, traditional, adaptive_large_r_delta_d };
+/// The algorithms compared, in report order. fixed_gain_alone is the fixed-gain design with
+/// only one motor learning at a time (the other two corrections stay zero): a diagnostic that
+/// separates the single-axis robustness from the coupling between the axes.
+enum class Algorithm { adaptive, fixed_gain, traditional, adaptive_large_r_delta_d, fixed_gain_alone };
 std::string algorithm_name(Algorithm a);
 /// The too large r_Delta_d of the extra adaptive run: 10 x the design value 1e-6.
 inline constexpr double kLargeRDeltaD = 1e-5;
