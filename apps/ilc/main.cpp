@@ -5,11 +5,40 @@
 
 #include <CLI/CLI.hpp>
 
+#include <cstdlib>
+#include <cstring>
 #include <iostream>
+#include <string>
+#include <unistd.h>
 
 using namespace ilc::app;
 
+namespace {
+
+// Large trials (n = 1e6 per axis) spend much of an update in page faults on fresh memory. glibc
+// backs its large blocks with transparent huge pages only when asked through the environment
+// (glibc.malloc.hugetlb=1), which it reads at start-up: so the data commands re-execute
+// themselves once with it set. ILC_NO_HUGEPAGES=1 turns this off; nothing else changes.
+void request_huge_pages(int argc, char** argv) {
+  if (argc < 2) return;
+  const std::string cmd = argv[1];
+  if (cmd != "update" && cmd != "init" && cmd != "export" && cmd != "rollback") return;
+  if (std::getenv("ILC_NO_HUGEPAGES") || std::getenv("ILC_HUGEPAGES_SET")) return;
+  const char* preload = std::getenv("LD_PRELOAD");
+  if (preload && (std::strstr(preload, "valgrind") || std::strstr(preload, "vgpreload"))) return;
+  const char* old = std::getenv("GLIBC_TUNABLES");
+  std::string tunables = old && *old ? std::string(old) + ":glibc.malloc.hugetlb=1" : "glibc.malloc.hugetlb=1";
+  if (::setenv("GLIBC_TUNABLES", tunables.c_str(), 1) != 0 || ::setenv("ILC_HUGEPAGES_SET", "1", 1) != 0) return;
+  ::execv("/proc/self/exe", argv);  // returns only on failure: carry on without
+  ::unsetenv("ILC_HUGEPAGES_SET");
+  if (old) ::setenv("GLIBC_TUNABLES", old, 1);
+  else ::unsetenv("GLIBC_TUNABLES");
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
+  request_huge_pages(argc, argv);
   CLI::App app{"ilc: iterative learning control for repeated trials on a real machine (Norrlof 2002).\n"
                "Between two trials, `ilc update` reads the measured output of the trial just run and writes\n"
                "the input for the next one; the learning state and the history live in one SQLite store."};

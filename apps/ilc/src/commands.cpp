@@ -102,6 +102,7 @@ std::string opt(const std::optional<double>& v) { return v ? format_number(*v) :
 class PhaseTimer {
  public:
   explicit PhaseTimer(std::ostream& err) : err_(err), on_(std::getenv("ILC_TIMING") != nullptr) {}
+  bool on() const { return on_; }
   void operator()(const char* phase) {
     if (!on_) return;
     const auto now = std::chrono::steady_clock::now();
@@ -236,7 +237,9 @@ int run_update(const UpdateOptions& o, std::ostream& out, std::ostream& err) {
     std::vector<std::string> clip_notes(axes);
     for_each_axis_parallel(axes, [&](std::size_t a) {
       const AxisSpec& ax = job.axes[a];
+      const auto t0 = std::chrono::steady_clock::now();
       auto alg = make_algorithm(job, ax);
+      const auto t1 = std::chrono::steady_clock::now();
       ilc::LearningState state = last ? current[a].next : alg->initial_state();
       library_call(o.store.string() + ": axis " + ax.name, [&] {
         alg->validate(state);
@@ -251,6 +254,13 @@ int run_update(const UpdateOptions& o, std::ostream& out, std::ostream& err) {
       const std::string context = (o.applied && applied_ptr ? o.applied->string() + " / " : std::string()) +
                                   o.measured.string() + ": axis " + ax.name;
       r.report = library_call(context, [&] { return alg->step(state, z, applied_ptr); });
+      if (timer.on()) {
+        const auto t2 = std::chrono::steady_clock::now();
+        std::ostringstream s;
+        s << "ilc: timing:   axis " << ax.name << ": design " << std::chrono::duration<double>(t1 - t0).count()
+          << " s, step " << std::chrono::duration<double>(t2 - t1).count() << " s\n";
+        err << s.str();
+      }
 
       // Safety limits: the change from the applied input first, then the bound on |u|.
       r.output = state.u;

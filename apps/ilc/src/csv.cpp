@@ -260,7 +260,8 @@ std::vector<Eigen::VectorXd> parse_signals(std::string_view text, const std::str
 std::vector<Eigen::VectorXd> read_signals(const std::filesystem::path& path,
                                           const std::vector<std::string>& axes, Eigen::Index n,
                                           bool all_required) {
-  return parse_signals(read_file(path), path.string(), axes, n, all_required);
+  const MappedFile file(path);
+  return parse_signals(file.text(), path.string(), axes, n, all_required);
 }
 
 namespace {

@@ -11,6 +11,22 @@ namespace ilc::app {
 /// The contents of a file. Throws InputError when it cannot be opened (missing, a directory).
 std::string read_file(const std::filesystem::path& path);
 
+/// A file mapped read-only into memory (the whole of it, prefaulted): parsing a large signal
+/// file this way avoids copying it. Throws InputError like read_file.
+class MappedFile {
+ public:
+  explicit MappedFile(const std::filesystem::path& path);
+  ~MappedFile();
+  MappedFile(const MappedFile&) = delete;
+  MappedFile& operator=(const MappedFile&) = delete;
+  std::string_view text() const { return data_ ? std::string_view(data_, size_) : std::string_view(copy_); }
+
+ private:
+  const char* data_ = nullptr;
+  std::size_t size_ = 0;
+  std::string copy_;  // small or unmappable files
+};
+
 /// Writes contents to path atomically: a temporary file in the same directory is written,
 /// fsync'ed and renamed over path, then the directory is fsync'ed. A reader (or a crash) sees
 /// the old file or the complete new one, never a part. Throws Failure on I/O errors.

@@ -28,7 +28,7 @@ std::vector<unsigned char> to_little_endian(const double* data, std::size_t coun
 }
 
 void from_little_endian(const void* blob, std::size_t bytes, double* out) {
-  std::memcpy(out, blob, bytes);
+  std::memmove(out, blob, bytes);
   if constexpr (std::endian::native == std::endian::big) {
     auto* p = reinterpret_cast<unsigned char*>(out);
     for (std::size_t i = 0; i < bytes / 8; ++i) std::reverse(p + 8 * i, p + 8 * i + 8);
@@ -258,7 +258,7 @@ std::optional<TrialInfo> Store::trial_at(long iteration) {
 }
 
 Eigen::VectorXd Store::signal(std::int64_t trial, int axis, const char* kind, bool required) {
-  auto st = db_.prepare("SELECT data FROM signals WHERE trial = ? AND axis = ? AND kind = ?");
+  auto st = db_.prepare("SELECT rowid, length(data) FROM signals WHERE trial = ? AND axis = ? AND kind = ?");
   st.bind(1, trial).bind(2, static_cast<std::int64_t>(axis)).bind(3, std::string_view(kind));
   Eigen::VectorXd v;
   if (!st.step()) {
@@ -267,9 +267,21 @@ Eigen::VectorXd Store::signal(std::int64_t trial, int axis, const char* kind, bo
                     std::to_string(axis) + " is missing");
     return v;
   }
-  const std::size_t bytes = st.blob_bytes(0);
+  const std::int64_t rowid = st.integer(0);
+  const auto bytes = static_cast<std::size_t>(st.integer(1));
+  if (bytes % 8 != 0) throw Failure(path_ + ": the store is damaged: signal '" + kind + "' has " + std::to_string(bytes) + " bytes");
   v.resize(static_cast<Eigen::Index>(bytes / 8));
-  if (bytes) from_little_endian(st.blob(0), bytes, v.data());
+  if (bytes == 0) return v;
+  // Incremental blob I/O reads straight into the vector, without SQLite's own copy.
+  sqlite3_blob* blob = nullptr;
+  if (sqlite3_blob_open(db_.handle(), "main", "signals", "data", rowid, 0, &blob) != SQLITE_OK) {
+    sqlite3_blob_close(blob);
+    db_.fail("cannot open signal '" + std::string(kind) + "'");
+  }
+  const int rc = sqlite3_blob_read(blob, v.data(), static_cast<int>(bytes), 0);
+  sqlite3_blob_close(blob);
+  if (rc != SQLITE_OK) db_.fail("cannot read signal '" + std::string(kind) + "'");
+  if constexpr (std::endian::native == std::endian::big) from_little_endian(v.data(), bytes, v.data());
   return v;
 }
 
