@@ -113,7 +113,8 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    app.exit(e, std::cout, std::cerr);
+    // One line, like every other bad input.
+    std::cerr << "ilc: error: " << e.what() << " (see ilc --help)\n";
     return exit_bad_input;
   }
 

@@ -79,6 +79,8 @@ const std::vector<Case>& cases() {
       {"OtherSqlite", "store_other", "", "s.db: not an ilc store (an SQLite file without the ilc application id)"},
       {"NewerSchema", "store_newer", "", "s.db: store schema version 99 was written by a newer ilc, expected version 1 or older"},
       {"MissingStore", "store_missing", "", "missing.db: no such store"},
+      {"MissingOption", "cli_missing_option", "", "--measured is required"},
+      {"BadOptionValue", "cli_bad_value", "", "--iteration"},
       {"OutputDirectoryMissing", "update_outdir", "", "--out nodir/u2.csv: directory nodir does not exist"},
   };
   return c;
@@ -116,6 +118,10 @@ TEST_P(BadInput, ExitsWithStatus2OneLineAndLeavesTheStoreUnchanged) {
     args = {"update", "--store", "s.db", "--measured", "y2.csv", "--applied", "a.csv", "--out", "u2.csv"};
   } else if (c.command == "update_missing") {
     args = {"update", "--store", "s.db", "--measured", "nope.csv", "--out", "u2.csv"};
+  } else if (c.command == "cli_missing_option") {
+    args = {"update", "--store", "s.db", "--out", "u2.csv"};
+  } else if (c.command == "cli_bad_value") {
+    args = {"export", "--store", "s.db", "--iteration", "one", "--out", "u2.csv"};
   } else if (c.command == "update_outdir") {
     write_text(dir / "y.csv", "joint1,joint2\n1,2\n1,2\n1,2\n1,2\n1,2\n");
     args = {"update", "--store", "s.db", "--measured", "y.csv", "--out", "nodir/u2.csv"};
