@@ -20,7 +20,6 @@
 #include <cstdlib>
 #include <cstring>
 #include <exception>
-#include <iomanip>
 #include <ostream>
 #include <sstream>
 #include <thread>
@@ -360,11 +359,8 @@ int run_history(const HistoryOptions& o, std::ostream& out, std::ostream&) {
     out << (first ? "]\n" : "\n]\n");
     return exit_ok;
   }
-  std::size_t w = 4;
-  for (const auto& h : rows) w = std::max(w, h.axis_name.size());
-  out << std::left << std::setw(10) << "iteration" << "  " << std::setw(static_cast<int>(w)) << "axis";
-  for (const char* c : {"kappa", "p", "r_delta", "norm_inf", "norm_2"}) out << "  " << std::setw(24) << c;
-  out << "  status\n";
+  // A table with columns as wide as their widest value.
+  std::vector<std::vector<std::string>> table = {{"iteration", "axis", "kappa", "p", "r_delta", "norm_inf", "norm_2", "status"}};
   for (const auto& h : rows) {
     std::string status;
     auto add = [&](const char* s) {
@@ -375,10 +371,19 @@ int run_history(const HistoryOptions& o, std::ostream& out, std::ostream&) {
     if (h.diverging) add("diverging");
     if (h.clipped) add("clipped");
     if (h.trial.forced) add("forced");
-    out << std::setw(10) << h.trial.iteration << "  " << std::setw(static_cast<int>(w)) << h.axis_name;
-    for (const auto& v : {h.kappa, h.p, h.r_delta, std::optional<double>(h.norm_inf), std::optional<double>(h.norm_2)})
-      out << "  " << std::setw(24) << opt(v);
-    out << "  " << (status.empty() ? "ok" : status) << "\n";
+    table.push_back({std::to_string(h.trial.iteration), h.axis_name, opt(h.kappa), opt(h.p), opt(h.r_delta),
+                     format_number(h.norm_inf), format_number(h.norm_2), status.empty() ? "ok" : status});
+  }
+  std::vector<std::size_t> width(table.front().size(), 0);
+  for (const auto& row : table)
+    for (std::size_t c = 0; c < row.size(); ++c) width[c] = std::max(width[c], row[c].size());
+  for (const auto& row : table) {
+    std::string line;
+    for (std::size_t c = 0; c < row.size(); ++c) {
+      line += row[c];
+      if (c + 1 < row.size()) line += std::string(width[c] - row[c].size() + 2, ' ');
+    }
+    out << line << "\n";
   }
   return exit_ok;
 }
