@@ -49,40 +49,41 @@ int main(int argc, char** argv) {
 
   InitOptions init;
   auto* c_init = app.add_subcommand("init", "Validate a job file, create the store and write u0");
-  c_init->add_option("job", init.job, "The job file (YAML, docs/job-file.md)")->required();
-  c_init->add_option("--store", init.store, "The store to create (SQLite file)")->required();
-  c_init->add_option("--out", init.out, "Where to write u0 (CSV, one column per axis)")->required();
+  c_init->add_option("job", init.job, "The job file (YAML, docs/job-file.md)")->required()->type_name("JOB.yaml");
+  c_init->add_option("--store", init.store, "The store to create (SQLite file)")->required()->type_name("STORE.db");
+  c_init->add_option("--out", init.out, "Where to write u0 (CSV, one column per axis)")->required()->type_name("FILE.csv");
 
   UpdateOptions update;
   auto* c_update = app.add_subcommand(
       "update", "Record the trial just run and write the input for the next one (all axes in one transaction)");
-  c_update->add_option("--store", update.store, "The store")->required();
-  c_update->add_option("--measured", update.measured, "The measured output y_k of the trial (CSV)")->required();
-  c_update->add_option("--out", update.out, "Where to write u_{k+1} (CSV, written atomically)")->required();
+  c_update->add_option("--store", update.store, "The store")->required()->type_name("STORE.db");
+  c_update->add_option("--measured", update.measured, "The measured output y_k of the trial (CSV)")->required()->type_name("FILE.csv");
+  c_update->add_option("--out", update.out, "Where to write u_{k+1} (CSV, written atomically)")->required()->type_name("FILE.csv");
   c_update->add_option("--applied", update.applied,
-                       "The input actually applied in the trial (CSV); default: the one ilc wrote last");
+                       "The input actually applied in the trial (CSV); default: the one ilc wrote last")
+      ->type_name("FILE.csv");
   c_update->add_flag("--force", update.force,
                      "Record the data as a new trial even when they equal the last recorded trial's");
   c_update->add_flag("--strict", update.strict, "Refuse (exit 1, nothing recorded) instead of clipping at u_max/du_max");
 
   HistoryOptions history;
   auto* c_history = app.add_subcommand("history", "One row per trial and axis: iteration, axis, kappa, p, r_delta, norms");
-  c_history->add_option("--store", history.store, "The store")->required();
+  c_history->add_option("--store", history.store, "The store")->required()->type_name("STORE.db");
   c_history->add_flag("--json", history.json,
                       "A JSON list of {iteration, axis, kappa, p, r_delta, norm_inf, norm_2} for the active trials");
 
   ExportOptions exp;
   auto* c_export = app.add_subcommand("export", "Write the signals of one trial as CSV files into a directory");
-  c_export->add_option("--store", exp.store, "The store")->required();
-  c_export->add_option("--iteration", exp.iteration, "The trial k (from 0)")->required();
-  c_export->add_option("--out", exp.dir, "The directory (created if missing)")->required();
+  c_export->add_option("--store", exp.store, "The store")->required()->type_name("STORE.db");
+  c_export->add_option("--iteration", exp.iteration, "The trial k (from 0)")->required()->type_name("K");
+  c_export->add_option("--out", exp.dir, "The directory (created if missing)")->required()->type_name("DIR");
 
   RollbackOptions rollback;
   auto* c_rollback = app.add_subcommand(
       "rollback", "Continue learning from the state after trial K; later trials stay in the history, abandoned");
-  c_rollback->add_option("--store", rollback.store, "The store")->required();
-  c_rollback->add_option("--to", rollback.to, "The trial K to continue from (-1: start again from u0)")->required();
-  c_rollback->add_option("--out", rollback.out, "Also write u_{K+1}, the input for the next trial (CSV)");
+  c_rollback->add_option("--store", rollback.store, "The store")->required()->type_name("STORE.db");
+  c_rollback->add_option("--to", rollback.to, "The trial K to continue from (-1: start again from u0)")->required()->type_name("K");
+  c_rollback->add_option("--out", rollback.out, "Also write u_{K+1}, the input for the next trial (CSV)")->type_name("FILE.csv");
 
   DesignOptions design;
   double r_delta_d = 0.0, kappa_inf = 0.0;
