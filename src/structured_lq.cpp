@@ -74,14 +74,16 @@ Polynomials padded(const std::vector<double>& num, const std::vector<double>& de
 }
 
 // ---------------------------------------------------------------------------------------------
-// Filtering kernels (direct form II transposed), in place, zero initial state. The state lives in
-// a fixed-size array for M <= kMaxFixedOrder (M = 0 selects the generic loop).
+// Filtering kernels (direct form II transposed), zero initial state, out = scale * (filter in).
+// `in` and `out` may be the same array. The state lives in a fixed-size array for
+// M <= kMaxFixedOrder (M = 0 selects the generic loop).
 //   causal:      y(t) = b0 x(t) + s_1,  s_i <- b_i x(t) - a_i y(t) + s_{i+1}   (t = 0 .. n-1)
 //   anti-causal: the same recursion run from t = n-1 down to 0, which is G^T = J G J.
 // ---------------------------------------------------------------------------------------------
 
-template <int M>
-void filter_kernel(const Polynomials& p, double* x, Eigen::Index n, bool reverse) {
+template <int M, bool Reverse>
+void filter_kernel(const Polynomials& p, const double* in, double* out, Eigen::Index n,
+                   double scale) {
   const int m = M > 0 ? M : p.m;
   std::array<double, (M > 0 ? M : 1) + 1> s_fixed{};
   std::vector<double> s_dynamic;
@@ -94,11 +96,11 @@ void filter_kernel(const Polynomials& p, double* x, Eigen::Index n, bool reverse
   const double* a = p.a.data();
   // s[i] holds s_{i+1}, i = 0 .. m-1; s[m] = 0.
   for (Eigen::Index k = 0; k < n; ++k) {
-    const Eigen::Index t = reverse ? n - 1 - k : k;
-    const double xt = x[t];
+    const Eigen::Index t = Reverse ? n - 1 - k : k;
+    const double xt = in[t];
     const double yt = b[0] * xt + s[0];
     for (int i = 0; i < m; ++i) s[i] = b[i + 1] * xt - a[i + 1] * yt + s[i + 1];
-    x[t] = yt;
+    out[t] = scale * yt;
   }
 }
 
@@ -138,8 +140,13 @@ auto dispatch(int m, Args&&... args) {
 
 template <int M>
 struct Filter {
-  static void run(const Polynomials& p, double* x, Eigen::Index n, bool reverse) {
-    filter_kernel<M>(p, x, n, reverse);
+  static void run(const Polynomials& p, const double* in, double* out, Eigen::Index n,
+                  bool reverse, double scale) {
+    if (reverse) {
+      filter_kernel<M, true>(p, in, out, n, scale);
+    } else {
+      filter_kernel<M, false>(p, in, out, n, scale);
+    }
   }
 };
 
@@ -150,12 +157,15 @@ struct FilterEnergy {
   }
 };
 
-void filter_in_place(const Polynomials& p, double* x, Eigen::Index n, bool reverse) {
+/// out = scale * F in (reverse: scale * F^T in).
+void filter(const Polynomials& p, const double* in, double* out, Eigen::Index n, bool reverse,
+            double scale = 1.0) {
   if (p.m == 0) {
-    for (Eigen::Index t = 0; t < n; ++t) x[t] *= p.b[0];
+    const double g = scale * p.b[0];
+    for (Eigen::Index t = 0; t < n; ++t) out[t] = g * in[t];
     return;
   }
-  dispatch<Filter>(p.m, p, x, n, reverse);
+  dispatch<Filter>(p.m, p, in, out, n, reverse, scale);
 }
 
 double filter_energy(const Polynomials& p, const double* x, Eigen::Index n) {
@@ -181,6 +191,7 @@ struct Factorisation {
   std::vector<double> gains;      ///< K_t, row t of a stored() x m row-major array
   std::vector<double> inv_sigma;  ///< 1 / Sigma_t, t < stored()
   std::vector<double> gain_inf;   ///< K_t for t >= stored()
+  std::vector<double> c_inf;      ///< a + gain_inf, the first column of -Abar for t >= stored()
   double inv_sigma_inf = 1.0;
   Eigen::Index stored() const { return static_cast<Eigen::Index>(inv_sigma.size()); }
 };
@@ -311,15 +322,17 @@ Factorisation factorise(const Polynomials& f, double zeta_in, Eigen::Index n) {
     }
   }
   fac.gain_inf.assign(fac.gains.end() - m, fac.gains.end());
+  fac.c_inf.resize(m);
+  for (int i = 0; i < m; ++i) fac.c_inf[i] = fac.a[i] + fac.gain_inf[i];
   fac.inv_sigma_inf = fac.inv_sigma.back();
   fac.gains.shrink_to_fit();
   fac.inv_sigma.shrink_to_fit();
   return fac;
 }
 
-/// y = S^-1 v in place (v in, y out): the forward innovations pass and the backward adjoint pass.
+/// y = S^-1 v (y and v may be the same array): the forward innovations pass and the backward adjoint pass.
 template <int M>
-void solve_kernel(const Factorisation& f, double* y, Eigen::Index n) {
+void solve_kernel(const Factorisation& f, const double* v, double* y, Eigen::Index n) {
   const int m = M > 0 ? M : f.m;
   constexpr int fixed = M > 0 ? M : 1;
   std::array<double, fixed> x_fixed{};
@@ -332,39 +345,60 @@ void solve_kernel(const Factorisation& f, double* y, Eigen::Index n) {
   const double* a = f.a.data();
   const Eigen::Index T = std::min(f.stored(), n);
 
-  // Forward: eps_t = v_t - xh_0; xh <- A xh + K_t eps_t; y_t = s_t = eps_t / Sigma_t.
-  const auto forward = [&](Eigen::Index t, const double* K, double inv_sigma) {
+  // Forward, with Abar_t = A - K_t C (first column -c_t, c_t = a + K_t, a shift above):
+  //   eps_t = v_t - xh_0,  y_t = s_t = eps_t / Sigma_t,  xh <- Abar_t xh + K_t v_t,
+  // each new entry written as (xh_{i+1} + K_i v_t) - c_i xh_0 so that the loop-carried
+  // dependency is a single multiply-add.
+  const auto forward = [&](Eigen::Index t, const double* K, const double* c, double inv_sigma) {
     const double x0 = x[0];
-    const double eps = y[t] - x0;
-    for (int i = 0; i + 1 < m; ++i) x[i] = x[i + 1] - a[i] * x0 + K[i] * eps;
-    x[m - 1] = -a[m - 1] * x0 + K[m - 1] * eps;
-    y[t] = eps * inv_sigma;
+    const double vt = v[t];
+    for (int i = 0; i + 1 < m; ++i) x[i] = (x[i + 1] + K[i] * vt) - c[i] * x0;
+    x[m - 1] = K[m - 1] * vt - c[m - 1] * x0;
+    y[t] = (vt - x0) * inv_sigma;
   };
-  for (Eigen::Index t = 0; t < T; ++t) forward(t, &f.gains[static_cast<std::size_t>(t) * m], f.inv_sigma[t]);
-  for (Eigen::Index t = T; t < n; ++t) forward(t, f.gain_inf.data(), f.inv_sigma_inf);
+  std::array<double, fixed> c_fixed{};
+  std::vector<double> c_dynamic;
+  double* c = c_fixed.data();
+  if (M == 0) {
+    c_dynamic.assign(m, 0.0);
+    c = c_dynamic.data();
+  }
+  for (Eigen::Index t = 0; t < T; ++t) {
+    const double* K = &f.gains[static_cast<std::size_t>(t) * m];
+    for (int i = 0; i < m; ++i) c[i] = a[i] + K[i];
+    forward(t, K, c, f.inv_sigma[t]);
+  }
+  for (Eigen::Index t = T; t < n; ++t) forward(t, f.gain_inf.data(), f.c_inf.data(), f.inv_sigma_inf);
 
-  // Backward: y_t = s_t + K_t^T lam; lam <- A^T lam - C^T y_t, i.e.
-  //   lam_0 <- -sum_i a_{i+1} lam_i - y_t,  lam_i <- lam_{i-1} (i >= 1).
+  // Backward (the transpose of the forward map): lam_{n-1} = 0,
+  //   y_t = s_t + K_t^T lam,  lam <- Abar_t^T lam - C^T s_t, i.e.
+  //   lam_0 <- -s_t - sum_i c_i lam_i,  lam_i <- lam_{i-1} (i >= 1),
+  // summed from the oldest entry so that the loop-carried dependency is one multiply-add.
   double* lam = x;
   for (int i = 0; i < m; ++i) lam[i] = 0.0;
-  const auto backward = [&](Eigen::Index t, const double* K) {
-    double yt = y[t];
-    double al = 0.0;
-    for (int i = 0; i < m; ++i) {
-      yt += K[i] * lam[i];
-      al += a[i] * lam[i];
-    }
+  const auto backward = [&](Eigen::Index t, const double* K, const double* c) {
+    const double st = y[t];
+    double yt = st;
+    for (int i = 0; i < m; ++i) yt += K[i] * lam[i];
+    double acc = -st;
+    for (int i = m - 1; i > 0; --i) acc -= c[i] * lam[i];
     for (int i = m - 1; i > 0; --i) lam[i] = lam[i - 1];
-    lam[0] = -al - yt;
+    lam[0] = acc - c[0] * lam[0];
     y[t] = yt;
   };
-  for (Eigen::Index t = n - 1; t >= T; --t) backward(t, f.gain_inf.data());
-  for (Eigen::Index t = T - 1; t >= 0; --t) backward(t, &f.gains[static_cast<std::size_t>(t) * m]);
+  for (Eigen::Index t = n - 1; t >= T; --t) backward(t, f.gain_inf.data(), f.c_inf.data());
+  for (Eigen::Index t = T - 1; t >= 0; --t) {
+    const double* K = &f.gains[static_cast<std::size_t>(t) * m];
+    for (int i = 0; i < m; ++i) c[i] = a[i] + K[i];
+    backward(t, K, c);
+  }
 }
 
 template <int M>
 struct Solve {
-  static void run(const Factorisation& f, double* y, Eigen::Index n) { solve_kernel<M>(f, y, n); }
+  static void run(const Factorisation& f, const double* v, double* y, Eigen::Index n) {
+    solve_kernel<M>(f, v, y, n);
+  }
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -373,6 +407,7 @@ class StructuredLq final : public LqOperator {
  public:
   StructuredLq(const TransferFunction& G, const LqWeights& w, Eigen::Index n)
       : n_(n),
+        has_h_(w.H.has_value()),
         zeta_(w.zeta),
         delta_g_(w.delta_g),
         g_(padded(G.num(), G.den())),
@@ -382,46 +417,59 @@ class StructuredLq final : public LqOperator {
   Eigen::Index samples() const override { return n_; }
   Backend backend() const override { return Backend::structured; }
 
+  // Inputs are checked for their length (the kernels work on raw arrays); like the dense
+  // backend, values are not scanned (the algorithms validate their signals once per step).
   Vector apply_G(const Vector& x) const override {
-    require_signal(x, n_, "apply_G: x");
-    Vector y = x;
-    filter_in_place(g_, y.data(), n_, false);
+    require_length(x, "apply_G: x");
+    Vector y(n_);
+    filter(g_, x.data(), y.data(), n_, false);
     return y;
   }
 
-  Vector control(const Vector& z_hat) const override {
-    require_signal(z_hat, n_, "control: z_hat");
-    Vector u = z_hat;  // -zeta H H^T G^T z
-    filter_in_place(g_, u.data(), n_, true);
-    filter_in_place(h_, u.data(), n_, true);
-    filter_in_place(h_, u.data(), n_, false);
-    u *= -zeta_;
+  Vector control(const Vector& z_hat) const override {  // -zeta H H^T G^T z
+    require_length(z_hat, "control: z_hat");
+    Vector u(n_);
+    if (has_h_) {
+      filter(g_, z_hat.data(), u.data(), n_, true);
+      filter(h_, u.data(), u.data(), n_, true);
+      filter(h_, u.data(), u.data(), n_, false, -zeta_);
+    } else {
+      filter(g_, z_hat.data(), u.data(), n_, true, -zeta_);
+    }
     return u;
   }
 
   Vector solve_S(const Vector& v) const override {
-    require_signal(v, n_, "solve_S: v");
-    Vector y = v;
+    require_length(v, "solve_S: v");
+    Vector y(n_);
     if (fac_.m == 0) {
-      y *= fac_.inv_sigma_inf;
+      y = fac_.inv_sigma_inf * v;
     } else {
-      dispatch<Solve>(fac_.m, fac_, y.data(), n_);
+      dispatch<Solve>(fac_.m, fac_, v.data(), y.data(), n_);
     }
     return y;
   }
 
   double model_error_energy(const Vector& du) const override {
-    require_signal(du, n_, "model_error_energy: du");
+    require_length(du, "model_error_energy: du");
     if (delta_g_ == 0.0) return 0.0;
     return delta_g_ * delta_g_ * filter_energy(g_, du.data(), n_);
   }
 
  private:
+  void require_length(const Vector& x, const char* what) const {
+    if (x.size() != n_) {
+      throw InvalidArgument(std::string(what) + " has " + std::to_string(x.size()) +
+                            " samples, expected " + std::to_string(n_));
+    }
+  }
+
   static Polynomials series(const Polynomials& g, const Polynomials& h) {
     return padded(convolve(g.b, h.b), convolve(g.a, h.a));
   }
 
   Eigen::Index n_;
+  bool has_h_;
   double zeta_;
   double delta_g_;
   Polynomials g_;

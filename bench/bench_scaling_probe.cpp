@@ -1,0 +1,131 @@
+// One measurement for scripts/scaling-table.sh, run in a fresh process per (backend, n) so that
+// the peak resident set size belongs to that size alone:
+//
+//   bench_scaling_probe <dense|structured> <n> [steps] [paper|heavy] [keep]
+//
+// Prints one line of key=value pairs: the design time, the per-trial step time of Algorithm 1
+// (KalmanIlc, adaptive rule; median over `steps` steps, CPU time of this thread and wall time),
+// the peak RSS (getrusage ru_maxrss) and the RSS before anything of size n was allocated.
+// Not a Google Benchmark: one process per size is the point.
+//
+// `keep` tunes glibc's allocator for this process so that freed blocks stay mapped
+// (M_MMAP_THRESHOLD = 32 MiB, its maximum, and no trimming): the step's temporaries are then
+// reused instead of being page-faulted in again every trial. On the VM these numbers were taken
+// on a page fault costs about 10 us, so with the default allocator a step at n = 1e6 spends most
+// of its time faulting in the ~6 fresh 8 MB temporaries KalmanIlc::step allocates.
+#include "ilc/ilc.hpp"
+
+#include <malloc.h>
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <ctime>
+#include <fstream>
+#include <string>
+#include <vector>
+
+namespace {
+
+long peak_rss_bytes() {
+  rusage r{};
+  getrusage(RUSAGE_SELF, &r);
+  return r.ru_maxrss * 1024L;  // kilobytes on Linux
+}
+
+long current_rss_bytes() {
+  std::ifstream statm("/proc/self/statm");
+  long pages = 0, resident = 0;
+  statm >> pages >> resident;
+  return resident * 4096L;
+}
+
+double thread_cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+double wall_seconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+struct Design {
+  ilc::TransferFunction G;
+  ilc::LqWeights w;
+};
+
+Design make_design(const std::string& name) {
+  if (name == "heavy") {  // as in bench_structured.cpp: F of order 8
+    const double r1 = 0.99, r2 = 0.95;
+    const std::vector<double> p1{1.0, -2.0 * r1 * std::cos(0.2), r1 * r1};
+    const std::vector<double> p2{1.0, -2.0 * r2 * std::cos(0.7), r2 * r2};
+    std::vector<double> den(5, 0.0);
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) den[i + j] += p1[i] * p2[j];
+    Design d{ilc::TransferFunction({0.0, 0.02, 0.01, -0.005, 0.002}, den), {}};
+    d.w.zeta = 1e5;
+    d.w.H = ilc::butterworth(4, 0.1);
+    d.w.delta_g = 0.3;
+    return d;
+  }
+  // The paper's design (Section V-C): F of order 3.
+  Design d{ilc::TransferFunction({0.0, 0.1}, {1.0, -0.9}), {}};
+  d.w.zeta = 1e3;
+  d.w.H = ilc::butterworth(2, 0.2);
+  d.w.delta_g = 0.5;
+  return d;
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 3) {
+    std::fprintf(stderr, "usage: %s <dense|structured> <n> [steps] [paper|heavy]\n", argv[0]);
+    return 2;
+  }
+  const std::string backend = argv[1];
+  const Eigen::Index n = std::atol(argv[2]);
+  const int steps = argc > 3 ? std::atoi(argv[3]) : 5;
+  const Design d = make_design(argc > 4 ? argv[4] : "paper");
+  const bool keep = argc > 5 && std::string(argv[5]) == "keep";
+  if (keep) {
+    mallopt(M_MMAP_THRESHOLD, 32 * 1024 * 1024);
+    mallopt(M_TRIM_THRESHOLD, -1);
+  }
+  const long baseline = current_rss_bytes();
+
+  const double c0 = thread_cpu_seconds(), w0 = wall_seconds();
+  const ilc::LqOperatorPtr lq = backend == "dense" ? ilc::make_dense_lq(d.G, d.w, n)
+                                                   : ilc::make_structured_lq(d.G, d.w, n);
+  const double design_cpu = thread_cpu_seconds() - c0, design_wall = wall_seconds() - w0;
+
+  const ilc::KalmanIlc ilc(lq, ilc::KalmanOptions{});
+  ilc::LearningState state = ilc.initial_state();
+  ilc::Vector y(n);
+  for (Eigen::Index t = 0; t < n; ++t) y[t] = std::sin(0.001 * static_cast<double>(t)) + 0.1;
+  std::vector<double> cpu, wall;
+  for (int k = 0; k < steps; ++k) {
+    const double c1 = thread_cpu_seconds(), w1 = wall_seconds();
+    const ilc::TrialReport r = ilc.step(state, y);
+    cpu.push_back(thread_cpu_seconds() - c1);
+    wall.push_back(wall_seconds() - w1);
+    if (!std::isfinite(*r.kappa)) return 1;
+  }
+  const long peak = peak_rss_bytes();
+  std::printf(
+      "backend=%s n=%ld malloc=%s design_ms_cpu=%.4g design_ms_wall=%.4g step_ms_cpu=%.4g step_ms_wall=%.4g "
+      "peak_rss=%ld baseline_rss=%ld bytes_per_sample=%.1f\n",
+      backend.c_str(), static_cast<long>(n), keep ? "keep" : "default", 1e3 * design_cpu, 1e3 * design_wall,
+      1e3 * median(cpu), 1e3 * median(wall), peak, baseline,
+      static_cast<double>(peak - baseline) / static_cast<double>(n));
+  return 0;
+}
