@@ -30,8 +30,9 @@ std::vector<double> norms(const ComparisonResult& r, const std::string& e, const
   return v;
 }
 
-TEST(Experiment, IdentifiedModelsAreStableFirstOrderWithUnitGain) {
-  const ComparisonResult& r = short_run();
+// One short run serves several checks (ctest runs every TEST in its own process, and the run
+// is the expensive part): the helpers below are called from ShortExperiment.
+void identified_models_are_stable_first_order_with_unit_gain(const ComparisonResult& r) {
   ASSERT_EQ(r.models.size(), 6u);
   for (const auto& m : r.models) {
     EXPECT_GT(m.model.a, 0.8) << m.experiment << " motor " << m.motor;
@@ -40,8 +41,7 @@ TEST(Experiment, IdentifiedModelsAreStableFirstOrderWithUnitGain) {
   }
 }
 
-TEST(Experiment, LearningReducesTheMotorSideError) {
-  const ComparisonResult& r = short_run();
+void learning_reduces_the_motor_side_error(const ComparisonResult& r) {
   for (const std::string e : {"exp1", "exp2"}) {
     for (int m = 1; m <= 3; ++m) {
       // The paper expects all three algorithms to learn in the first iterations.
@@ -59,8 +59,7 @@ TEST(Experiment, LearningReducesTheMotorSideError) {
   }
 }
 
-TEST(Experiment, KappaFollowsTheScalarRecursion) {
-  const ComparisonResult& r = short_run();
+void kappa_follows_the_scalar_recursion(const ComparisonResult& r) {
   for (const auto& x : r.iterations) {
     if (x.algorithm == "adaptive" && x.iteration == 0) {
       EXPECT_NEAR(x.kappa, 1e4 / (1e4 + 5e-5), 1e-12);
@@ -74,12 +73,35 @@ TEST(Experiment, KappaFollowsTheScalarRecursion) {
   }
 }
 
+void writes_the_output_folder(const ComparisonResult& r);
+
+TEST(Experiment, ShortExperiment) {
+  const ComparisonResult& r = short_run();
+  {
+    SCOPED_TRACE("identified models");
+    identified_models_are_stable_first_order_with_unit_gain(r);
+  }
+  {
+    SCOPED_TRACE("learning reduces the motor-side error");
+    learning_reduces_the_motor_side_error(r);
+  }
+  {
+    SCOPED_TRACE("kappa");
+    kappa_follows_the_scalar_recursion(r);
+  }
+  {
+    SCOPED_TRACE("output folder");
+    writes_the_output_folder(r);
+  }
+}
+
 TEST(Experiment, SameSeedSameNumbers) {
   ExperimentOptions o;
   o.iterations = 1;
   o.seed = 3;
   const ComparisonResult again = run_comparison(o);
-  const ComparisonResult& r = short_run();
+  const ComparisonResult r = run_comparison(o);
+  ASSERT_EQ(again.iterations.size(), r.iterations.size());
   for (const auto& x : again.iterations) {
     for (const auto& y : r.iterations) {
       if (x.experiment == y.experiment && x.algorithm == y.algorithm && x.motor == y.motor &&
@@ -90,10 +112,10 @@ TEST(Experiment, SameSeedSameNumbers) {
   }
 }
 
-TEST(Experiment, WritesTheOutputFolder) {
+void writes_the_output_folder(const ComparisonResult& r) {
   const auto dir = std::filesystem::temp_directory_path() / "ilc_robot_test_output";
   std::filesystem::remove_all(dir);
-  (void)write_outputs(short_run(), dir);
+  (void)write_outputs(r, dir);
   for (const char* f : {"iterations.csv", "path.csv", "models.csv", "results.json", "report.md",
                         "plot_experiment.py"}) {
     EXPECT_TRUE(std::filesystem::exists(dir / f)) << f;
