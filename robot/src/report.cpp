@@ -185,8 +185,24 @@ std::vector<Claim> evaluate_claims(const ComparisonResult& r) {
             << ", kappa_" << K - 1 << " " << fixed(k.back(), 3) << "; ";
       }
     }
+    // Does the decrease follow the errors, or only the data-free recursion (same for all motors)?
+    const auto free = kalman_kappa(K, kRdd);
+    double dev = 0.0;
+    for (const auto& e : exps) {
+      for (int m = 1; m <= 3; ++m) {
+        const auto k = series(get(e, "adaptive", m), &IterationRecord::kappa);
+        for (std::size_t i = 0; i < k.size(); ++i) dev = std::max(dev, std::abs(k[i] - free[i]));
+      }
+    }
+    obs << "largest distance from the data-free Kalman sequence (the same for every motor): " << fixed(dev, 4) << ".";
+    std::string v = verdict_of(ok, total);
+    if (v == "agrees" && dev < 0.05) {
+      v = "partly";
+      obs << " Large first and decreasing, yes; but the decrease is the data-free recursion, not a response to "
+             "the errors.";
+    }
     claims.push_back({"V-D", "The gains kappa_k are large in the first iterations and decrease as the errors decrease.",
-                      obs.str(), verdict_of(ok, total)});
+                      obs.str(), v});
   }
 
   {  // V-D: motor 1 exp 1 keeps a higher kappa and a slower error decrease.
