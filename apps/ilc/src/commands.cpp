@@ -20,6 +20,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <exception>
+#include <mutex>
 #include <ostream>
 #include <sstream>
 #include <thread>
@@ -511,7 +512,9 @@ int run_experiment(const ExperimentCommandOptions& o, std::ostream& out, std::os
   e.seed = o.seed;
   e.paper_models = o.paper_models;
   std::size_t last_len = 0;
+  std::mutex progress_mutex;  // the experiment reports from more than one thread
   e.progress = [&](const std::string& msg) {
+    std::lock_guard<std::mutex> lock(progress_mutex);
     // One updating line: return to its start, overwrite, blank what is left of the last one.
     err << '\r' << msg;
     if (msg.size() < last_len) err << std::string(last_len - msg.size(), ' ') << '\r' << msg;
