@@ -317,3 +317,76 @@ TEST(Learning, DesignCommand) {
 
 }  // namespace
 }  // namespace ilc::test
+
+namespace ilc::test {
+namespace {
+
+const char* one_axis_job = R"(samples: 30
+axes:
+  - name: x
+    model: {num: [0.0, 0.2], den: [1.0, -0.8]}
+    zeta: 500
+    delta_g: 0.3
+)";
+
+KalmanIlc one_axis_algorithm() {
+  LqWeights w;
+  w.zeta = 500;
+  w.delta_g = 0.3;
+  return KalmanIlc(make_lq(TransferFunction({0.0, 0.2}, {1.0, -0.8}), w, 30), KalmanOptions{});
+}
+
+TEST(Learning, ExplicitAppliedInputReachesTheLibraryAndTheExport) {
+  ScratchDir dir;
+  write_text(dir / "job.yaml", one_axis_job);
+  ASSERT_EQ(run_ilc({"init", "job.yaml", "--store", "s.db", "--out", "u.csv"}, dir.path()).status, 0);
+  const KalmanIlc alg = one_axis_algorithm();
+  LearningState s = alg.initial_state();
+  for (int k = 0; k < 5; ++k) {
+    Eigen::VectorXd y(30), applied(30);
+    for (int t = 0; t < 30; ++t) y[t] = std::cos(0.2 * t + k), applied[t] = 0.9 * s.u[t] + 0.001 * t;
+    write_text(dir / "y.csv", csv({"x"}, {y}));
+    write_text(dir / "a.csv", csv({"x"}, {applied}));
+    auto r = run_ilc({"update", "--store", "s.db", "--measured", "y.csv", "--applied", "a.csv", "--out", "u.csv"}, dir.path());
+    ASSERT_EQ(r.status, 0) << r.err;
+    alg.step(s, y, &applied);
+    ASSERT_TRUE(bit_equal(read_csv(dir / "u.csv", {"x"}, 30)[0], s.u)) << "trial " << k;
+    if (k == 2) {
+      ASSERT_EQ(run_ilc({"export", "--store", "s.db", "--iteration", "2", "--out", "e"}, dir.path()).status, 0);
+      EXPECT_TRUE(bit_equal(read_csv(dir / "e" / "measured.csv", {"x"}, 30)[0], y));
+      EXPECT_TRUE(bit_equal(read_csv(dir / "e" / "applied.csv", {"x"}, 30)[0], applied));
+      EXPECT_TRUE(bit_equal(read_csv(dir / "e" / "z_hat_next.csv", {"x"}, 30)[0], s.z_hat));
+    }
+  }
+}
+
+TEST(Learning, InitAgainWithTheSameJobRewritesU0AndRollbackToMinusOneRestarts) {
+  ScratchDir dir;
+  write_text(dir / "job.yaml", one_axis_job);
+  ASSERT_EQ(run_ilc({"init", "job.yaml", "--store", "s.db", "--out", "u0.csv"}, dir.path()).status, 0);
+  auto r = run_ilc({"init", "job.yaml", "--store", "s.db", "--out", "u0b.csv"}, dir.path());
+  EXPECT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.err.find("wrote u0"), std::string::npos) << r.err;
+  EXPECT_EQ(read_text(dir / "u0.csv"), read_text(dir / "u0b.csv"));
+
+  write_text(dir / "y.csv", csv({"x"}, {Eigen::VectorXd::LinSpaced(30, 0.0, 1.0)}));
+  ASSERT_EQ(run_ilc({"update", "--store", "s.db", "--measured", "y.csv", "--out", "u1.csv"}, dir.path()).status, 0);
+  // A different job for an existing store, or the same once trials exist: refused.
+  r = run_ilc({"init", "job.yaml", "--store", "s.db", "--out", "u0c.csv"}, dir.path());
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("has trials recorded"), std::string::npos) << r.err;
+
+  r = run_ilc({"rollback", "--store", "s.db", "--to", "-1", "--out", "u.csv"}, dir.path());
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(read_text(dir / "u.csv"), read_text(dir / "u0.csv"));
+  r = run_ilc({"update", "--store", "s.db", "--measured", "y.csv", "--out", "u1b.csv"}, dir.path());
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("recorded trial 0"), std::string::npos) << r.out;
+  EXPECT_EQ(read_text(dir / "u1.csv"), read_text(dir / "u1b.csv"));
+  r = run_ilc({"rollback", "--store", "s.db", "--to", "5"}, dir.path());
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("--to 5: no such active trial"), std::string::npos) << r.err;
+}
+
+}  // namespace
+}  // namespace ilc::test
