@@ -59,13 +59,19 @@ gen() {
 gen 1 y0.csv
 gen 2 y1.csv
 
-# Wall-clock seconds of one command; its output goes to log, a failure stops the script.
+# Wall-clock seconds of one command (and its CPU time when /usr/bin/time exists); its output
+# goes to log, a failure stops the script.
 timed() {
-  local start end
+  local start end cpu=""
   start=$(date +%s.%N)
-  "$ilc" "$@" >>log 2>&1 || { echo "bench-update: ilc $* failed:" >&2; cat log >&2; exit 1; }
+  if [[ -x /usr/bin/time ]]; then
+    /usr/bin/time -o cpu.txt -f "%U %S" "$ilc" "$@" >>log 2>&1 || { echo "bench-update: ilc $* failed:" >&2; cat log >&2; exit 1; }
+    cpu=$(awk '{ printf " (CPU %.2f s user + %.2f s sys)", $1, $2 }' cpu.txt)
+  else
+    "$ilc" "$@" >>log 2>&1 || { echo "bench-update: ilc $* failed:" >&2; cat log >&2; exit 1; }
+  fi
   end=$(date +%s.%N)
-  awk -v a="$start" -v b="$end" 'BEGIN { printf "%.3f", b - a }'
+  awk -v a="$start" -v b="$end" -v c="$cpu" 'BEGIN { printf "%.3f s%s", b - a, c }'
 }
 t_init=$(timed init job.yaml --store s.db --out u0.csv)
 t_u0=$(timed update --store s.db --measured y0.csv --out u1.csv)
@@ -75,7 +81,10 @@ t_dup=$(timed update --store s.db --measured y1.csv --out u2b.csv)
 mb() { echo "$(( $(stat -c %s "$1") / 1000000 )) MB"; }
 echo "ilc update, n = $n samples x $axes axes ($ilc)"
 echo "  measured CSV        $(mb y0.csv), output CSV $(mb u1.csv), store after 2 trials $(mb s.db)"
-echo "  ilc init            ${t_init} s"
-echo "  ilc update trial 0  ${t_u0} s"
-echo "  ilc update trial 1  ${t_u1} s   <- the figure: one update between trials"
-echo "  duplicate submit    ${t_dup} s   (rewrites u_2 without recording)"
+echo "  machine             $(nproc) cores, load average $(cut -d' ' -f1-3 /proc/loadavg)"
+echo "  ilc init            ${t_init}"
+echo "  ilc update trial 0  ${t_u0}"
+echo "  ilc update trial 1  ${t_u1}   <- one update between trials"
+echo "  duplicate submit    ${t_dup}   (rewrites u_2 without recording)"
+[[ -n "${ILC_TIMING:-}" ]] && { echo "  phases (ILC_TIMING):"; grep 'timing' log | sed 's/^ilc: timing: /    /'; }
+true
