@@ -16,6 +16,7 @@ endif()
 add_executable(ilc_cli main.cpp)
 set_target_properties(ilc_cli PROPERTIES OUTPUT_NAME ilc)
 target_link_libraries(ilc_cli PRIVATE ilc_app CLI11::CLI11 ilc_warnings)
+include(GNUInstallDirs)
 install(TARGETS ilc_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 if(ILC_BUILD_TESTS)
