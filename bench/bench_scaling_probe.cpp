@@ -9,7 +9,7 @@
 // Not a Google Benchmark: one process per size is the point.
 //
 // `keep` tunes glibc's allocator for this process so that freed blocks stay mapped
-// (M_MMAP_THRESHOLD = 32 MiB, its maximum, and no trimming): the step's temporaries are then
+// (M_MMAP_MAX = 0: all blocks from the heap; M_TRIM_THRESHOLD = -1: the heap is never trimmed): the step's temporaries are then
 // reused instead of being page-faulted in again every trial. On the VM these numbers were taken
 // on a page fault costs about 10 us, so with the default allocator a step at n = 1e6 spends most
 // of its time faulting in the ~6 fresh 8 MB temporaries KalmanIlc::step allocates.
@@ -98,7 +98,7 @@ int main(int argc, char** argv) {
   const Design d = make_design(argc > 4 ? argv[4] : "paper");
   const bool keep = argc > 5 && std::string(argv[5]) == "keep";
   if (keep) {
-    mallopt(M_MMAP_THRESHOLD, 32 * 1024 * 1024);
+    mallopt(M_MMAP_MAX, 0);  // every block from the heap, none mapped separately
     mallopt(M_TRIM_THRESHOLD, -1);
   }
   const long baseline = current_rss_bytes();

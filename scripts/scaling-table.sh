@@ -13,8 +13,8 @@
 #
 # Times are CPU time of the measuring thread (the machine may be shared; wall time is printed
 # by the probe too). "step, default malloc" is what a process gets out of the box; "step, keep"
-# is the same step with glibc told to keep freed memory mapped (M_MMAP_THRESHOLD = 32 MiB, no
-# trimming), which removes the page faults of the step's fresh temporaries.
+# is the same step with glibc told to keep freed memory mapped (M_MMAP_MAX = 0, no trimming),
+# which removes the page faults of the step's fresh temporaries.
 set -euo pipefail
 
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -43,8 +43,9 @@ for ((e = 2; e <= max_exp; ++e)); do
   n=$((10 ** e))
   for backend in dense structured; do
     if [[ $backend == dense ]] && ((n > dense_max)); then
-      est=$(awk -v n="$n" 'BEGIN { printf "%.0f", 6 * n * n * 8 / 1e9 }')
-      echo "| $n | dense | does not fit | | | (~${est} GB) | |"
+      # The measured dense peak is about 4.6 n^2 doubles (G, H, F, S and its factor).
+      est=$(awk -v n="$n" 'BEGIN { printf "%.3g", 4.6 * n * n * 8 / 1e9 }')
+      echo "| $n | dense | does not fit (~${est} GB) | | | | |"
       continue
     fi
     steps=$(steps_for "$n" "$backend")
