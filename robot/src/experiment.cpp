@@ -240,6 +240,8 @@ RunOutput run_one(const RobotModel& robot, const Prepared& p, int index, Algorit
       r.arm_2 = trial.arm[ii].norm();
       out.iterations.push_back(r);
     }
+    progress.tick(p.spec.name + " " + name + (alone >= 0 ? " motor " + std::to_string(alone + 1) : "") +
+                  " iteration " + std::to_string(k));
     if (alone >= 0) continue;  // the path of a one-motor run says nothing about the algorithm
     PathRecord pr;
     pr.experiment = p.spec.name;
@@ -249,8 +251,6 @@ RunOutput run_one(const RobotModel& robot, const Prepared& p, int index, Algorit
     pr.rms_mm = 1e3 * std::sqrt(trial.path_error.squaredNorm() / static_cast<double>(trial.path_error.size()));
     pr.saturated_ticks = trial.saturated_ticks;
     out.paths.push_back(pr);
-    progress.tick(p.spec.name + " " + name + (alone >= 0 ? " motor " + std::to_string(alone + 1) : "") +
-                  " iteration " + std::to_string(k));
   }
   return out;
 }
