@@ -28,7 +28,10 @@ find_package(Threads REQUIRED)
 add_library(ilc_warnings INTERFACE)
 target_compile_options(ilc_warnings INTERFACE -Wall -Wextra -Wpedantic $<$<BOOL:${ILC_WERROR}>:-Werror>)
 if(ILC_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  # GCC 12 reports false -Wmaybe-uninitialized inside libstdc++ (std::regex, std::function)
+  # when sanitizers are on; the Release build keeps the warning.
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
+                      -Wno-maybe-uninitialized)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
