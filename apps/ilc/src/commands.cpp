@@ -312,7 +312,9 @@ int run_update(const UpdateOptions& o, std::ostream& out, std::ostream& err) {
       if (r.report.iteration != k) throw Failure(o.store.string() + ": the store is damaged: the axes are at different trials");
     store.record(k, hash, o.force, records);
     timer("store writes");
+    fault_point("before-commit");
     store.commit();
+    fault_point("after-commit");
     timer("commit");
 
     std::vector<VectorXd> outputs;

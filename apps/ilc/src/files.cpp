@@ -3,6 +3,8 @@
 #include "errors.hpp"
 
 #include <cerrno>
+#include <csignal>
+#include <cstdlib>
 #include <cstring>
 #include <fcntl.h>
 #include <sys/mman.h>
@@ -67,6 +69,11 @@ MappedFile::~MappedFile() {
   if (data_) ::munmap(const_cast<char*>(data_), size_);
 }
 
+void fault_point(const char* name) {
+  const char* want = std::getenv("ILC_FAULT");
+  if (want && std::strcmp(want, name) == 0) ::raise(SIGKILL);
+}
+
 void sync_directory(const std::filesystem::path& dir) {
   int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
   if (fd < 0) throw Failure(dir.string() + ": cannot open directory (" + errno_text() + ")");
@@ -113,6 +120,7 @@ void write_file_atomic(const std::filesystem::path& path, const std::vector<std:
     ::unlink(tmp.c_str());
     throw Failure(path.string() + ": close failed (" + why + ")");
   }
+  fault_point("before-rename");
   if (::rename(tmp.c_str(), path.c_str()) != 0) {
     std::string why = errno_text();
     ::unlink(tmp.c_str());

@@ -34,6 +34,12 @@ void write_file_atomic(const std::filesystem::path& path, std::string_view conte
 /// The same for contents given in pieces (written in order).
 void write_file_atomic(const std::filesystem::path& path, const std::vector<std::string_view>& parts);
 
+/// Fault injection for the crash tests: when the environment variable ILC_FAULT names this
+/// point, the process kills itself with SIGKILL here. Points: "before-commit" (store written,
+/// transaction open), "after-commit" (trial recorded, output not yet written), "before-rename"
+/// (output complete in its temporary file).
+void fault_point(const char* name);
+
 /// fsync of a directory, so that a rename or a new entry in it survives a power loss.
 void sync_directory(const std::filesystem::path& dir);
 

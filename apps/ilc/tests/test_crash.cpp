@@ -5,6 +5,7 @@
 
 #include "tool.hpp"
 
+#include <csignal>
 #include <cstdio>
 #include <random>
 #include <regex>
@@ -63,7 +64,7 @@ std::size_t count_trials(const fs::path& dir) {
 }
 
 std::vector<Eigen::VectorXd> run_all(const fs::path& dir, std::mt19937_64* kill_rng, int* kills,
-                                     std::chrono::microseconds* typical) {
+                                     std::chrono::microseconds* typical, int trials = ::ilc::test::trials) {
   write_text(dir / "job.yaml", job_yaml);
   auto r = run_ilc({"init", "job.yaml", "--store", "s.db", "--out", "u.csv"}, dir);
   EXPECT_EQ(r.status, 0) << r.err;
@@ -110,6 +111,41 @@ TEST(Crash, SigkillDuringUpdatesLosesNothingAndRecordsNothingTwice) {
   EXPECT_GT(kills, 0) << "the test killed no update; typical run " << typical.count() << " us";
   RecordProperty("kills", kills);
   std::printf("killed %d updates (typical update %ld us)\n", kills, static_cast<long>(typical.count()));
+}
+
+// The three windows of an update, hit deterministically: killed with the transaction open,
+// right after the commit (the trial recorded, its output not written) and with the output
+// complete in its temporary file. Each time, repeating the update gives the uninterrupted
+// result and records the trial once.
+TEST(Crash, KilledAtEachWindowOfAnUpdateRecoversByRepeatingIt) {
+  ScratchDir plain, killed;
+  std::chrono::microseconds typical{0};
+  constexpr int trials = 6;  // each window twice
+  const auto reference = run_all(plain.path(), nullptr, nullptr, &typical, trials);
+
+  const fs::path dir = killed.path();
+  write_text(dir / "job.yaml", job_yaml);
+  ASSERT_EQ(run_ilc({"init", "job.yaml", "--store", "s.db", "--out", "u.csv"}, dir).status, 0);
+  auto u = read_csv(dir / "u.csv", names, n);
+  const std::vector<std::string> update = {"update", "--store", "s.db", "--measured", "y.csv", "--out", "u.csv"};
+  const char* faults[] = {"before-commit", "after-commit", "before-rename"};
+  for (int k = 0; k < trials; ++k) {
+    write_text(dir / "y.csv", csv(names, plant(k, u)));
+    const std::string before = read_text(dir / "u.csv");
+    const char* fault = faults[k % 3];
+    auto r = run_ilc(update, dir, {std::string("ILC_FAULT=") + fault});
+    ASSERT_EQ(r.signal, SIGKILL) << fault << ": " << r.err;
+    EXPECT_EQ(read_text(dir / "u.csv"), before) << fault << ": the output must still be the old one";
+    EXPECT_EQ(count_trials(dir), static_cast<std::size_t>(k + (k % 3 == 0 ? 0 : 1))) << fault;
+    r = run_ilc(update, dir);
+    ASSERT_EQ(r.status, 0) << r.err;
+    if (k % 3 != 0) {
+      EXPECT_NE(r.err.find("recorded already"), std::string::npos) << fault << ": " << r.err;
+    }
+    u = read_csv(dir / "u.csv", names, n);
+  }
+  EXPECT_EQ(count_trials(dir), static_cast<std::size_t>(trials));
+  for (int a = 0; a < 3; ++a) EXPECT_TRUE(bit_equal(u[a], reference[a])) << names[a];
 }
 
 }  // namespace

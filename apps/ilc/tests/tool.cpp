@@ -32,7 +32,12 @@ ScratchDir::~ScratchDir() {
 namespace {
 
 pid_t spawn(const std::vector<std::string>& args, const fs::path& dir, const fs::path& out,
-            const fs::path& err) {
+            const fs::path& err, const std::vector<std::string>& env = {}) {
+  std::vector<std::string> env_strings(env);
+  for (char** e = environ; *e; ++e) env_strings.emplace_back(*e);
+  std::vector<char*> envp;
+  for (auto& e : env_strings) envp.push_back(e.data());
+  envp.push_back(nullptr);
   std::vector<std::string> full = {ILC_EXE};
   full.insert(full.end(), args.begin(), args.end());
   std::vector<char*> argv;
@@ -44,7 +49,7 @@ pid_t spawn(const std::vector<std::string>& args, const fs::path& dir, const fs:
   posix_spawn_file_actions_addopen(&fa, 2, err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
   posix_spawn_file_actions_addchdir_np(&fa, dir.c_str());
   pid_t pid = 0;
-  int rc = posix_spawn(&pid, ILC_EXE, &fa, nullptr, argv.data(), environ);
+  int rc = posix_spawn(&pid, ILC_EXE, &fa, nullptr, argv.data(), envp.data());
   posix_spawn_file_actions_destroy(&fa);
   if (rc != 0) throw std::runtime_error(std::string("posix_spawn failed: ") + std::strerror(rc));
   return pid;
@@ -62,9 +67,10 @@ Result collect(pid_t pid, int wstatus, const fs::path& out, const fs::path& err)
 
 }  // namespace
 
-Result run_ilc(const std::vector<std::string>& args, const fs::path& dir) {
+Result run_ilc(const std::vector<std::string>& args, const fs::path& dir,
+               const std::vector<std::string>& env) {
   const fs::path out = dir / ".ilc-stdout", err = dir / ".ilc-stderr";
-  pid_t pid = spawn(args, dir, out, err);
+  pid_t pid = spawn(args, dir, out, err, env);
   int ws = 0;
   while (::waitpid(pid, &ws, 0) < 0 && errno == EINTR) {
   }

@@ -34,8 +34,10 @@ struct Result {
   std::string out, err;
 };
 
-/// Runs `ilc args...` in dir and waits for it.
-Result run_ilc(const std::vector<std::string>& args, const fs::path& dir);
+/// Runs `ilc args...` in dir and waits for it; `env` entries ("NAME=value") are added to the
+/// environment.
+Result run_ilc(const std::vector<std::string>& args, const fs::path& dir,
+               const std::vector<std::string>& env = {});
 
 /// Starts `ilc args...` in dir and kills it with SIGKILL after `delay` (unless it ended
 /// first). Returns what happened.
