@@ -45,7 +45,11 @@ for ((e = 2; e <= max_exp; ++e)); do
     if [[ $backend == dense ]] && ((n > dense_max)); then
       # The measured dense peak is about 4.6 n^2 doubles (G, H, F, S and its factor).
       est=$(awk -v n="$n" 'BEGIN { printf "%.3g", 4.6 * n * n * 8 / 1e9 }')
-      echo "| $n | dense | does not fit (~${est} GB) | | | | |"
+      if awk -v e="$est" 'BEGIN { exit !(e <= 8) }'; then
+        echo "| $n | dense | not run (DENSE_MAX=$dense_max; needs ~${est} GB) | | | | |"
+      else
+        echo "| $n | dense | does not fit in 8 GB (needs ~${est} GB) | | | | |"
+      fi
       continue
     fi
     steps=$(steps_for "$n" "$backend")
