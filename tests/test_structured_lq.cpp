@@ -286,6 +286,31 @@ TEST(StructuredLq, LargeZetaStaysAccurate) {
   }
 }
 
+// The kernels are unrolled for orders up to 12; F of order 14 takes the generic loops, static
+// gains (order 0) the scalar path, and a static G with a dynamic H the mixed one.
+TEST(StructuredLq, GenericAndStaticOrdersMatchDense) {
+  std::mt19937_64 rng(20260106);
+  Case cases[3];
+  cases[0].G = random_stable(rng, 6, true, 0.95);
+  cases[0].w.H = butterworth(8, 0.3);
+  cases[1].G = TransferFunction::gain(2.0);
+  cases[2].G = TransferFunction::gain(-0.5);
+  cases[2].w.H = butterworth(3, 0.4);
+  for (Case& c : cases) {
+    c.w.zeta = 1e2;
+    c.w.delta_g = 0.25;
+    c.n = 300;
+    const auto s = make_structured_lq(c.G, c.w, c.n);
+    const auto d = make_dense_lq(c.G, c.w, c.n);
+    const Vector x = random_vector(rng, c.n);
+    EXPECT_TRUE(near_relative(s->apply_G(x), d->apply_G(x), kTol));
+    EXPECT_TRUE(near_relative(s->control(x), d->control(x), kTol));
+    EXPECT_TRUE(near_relative(s->solve_S(x), d->solve_S(x), kTol));
+    EXPECT_NEAR(s->model_error_energy(x), d->model_error_energy(x),
+                kTol * d->model_error_energy(x));
+  }
+}
+
 TEST(StructuredLq, RejectsExplicitMatricesAndBadSizes) {
   const TransferFunction G = ilc::testing::paper_model();
   const Eigen::Index n = 10;
