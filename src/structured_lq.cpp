@@ -20,8 +20,10 @@
 //   Sigma_t = C P_t C^T + zeta D^2 + 1
 //   K_t     = (A P_t C^T + zeta B D) / Sigma_t
 //   P_{t+1} = Abar_t P_t Abar_t^T + zeta (B - K_t D)(B - K_t D)^T + K_t K_t^T,  Abar_t = A - K_t C
-// depends only on the design and is run once, in the constructor. (K_t, Sigma_t) are stored
-// until they are stationary (see kBlock), then one constant pair.
+// depends only on the design and is run once, in the constructor, in long double (extended
+// precision on x86-64): in companion coordinates P_t can be far larger than C P_t C^T (nearly
+// cancelling poles and zeros), and double precision then loses up to ~1e-8 relative.
+// (K_t, Sigma_t) are stored until they are stationary (see kBlock), then one constant pair.
 #include "ilc/lq.hpp"
 
 #include <algorithm>
