@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <new>
 #include <set>
 
 namespace ilc::app {
@@ -354,6 +355,10 @@ std::unique_ptr<ilc::LearningAlgorithm> make_algorithm(const Job& job, const Axi
     return std::make_unique<ilc::KalmanIlc>(ilc::make_lq(G, w, n, a.backend), o);
   } catch (const ilc::InvalidArgument& e) {
     throw InputError(job.source + ":" + std::to_string(a.line) + ": " + a.label + ": " + e.what());
+  } catch (const std::bad_alloc&) {
+    throw Failure(job.source + ":" + std::to_string(a.line) + ": " + a.label + ": out of memory building the design for " +
+                  std::to_string(n) + " samples" +
+                  (a.backend == ilc::Backend::dense ? " (backend dense forms n x n matrices; use backend: auto)" : ""));
   }
 }
 
