@@ -131,6 +131,7 @@ auto library_call(const std::string& context, F&& f) {
 int run_init(const InitOptions& o, std::ostream& out, std::ostream& err) {
   const std::string text = read_file(o.job);
   require_writable_output(o.out, "--out");
+  require_writable_output(o.store, "--store");
   const Job job = parse_job(text, o.job.string());
   const auto names = job.axis_names();
   const Eigen::Index n = job.samples;
