@@ -390,3 +390,24 @@ TEST(Learning, InitAgainWithTheSameJobRewritesU0AndRollbackToMinusOneRestarts) {
 
 }  // namespace
 }  // namespace ilc::test
+
+namespace ilc::test {
+namespace {
+
+TEST(Learning, TimeColumnIsWrittenOnRequestAndIgnoredOnInput) {
+  ScratchDir dir;
+  write_text(dir / "job.yaml", "samples: 3\nsample_time: 0.5\ntime_column: true\naxes:\n  - name: x\n"
+                                "    algorithm: traditional\n    l_filter: {gain: 1.0}\n");
+  ASSERT_EQ(run_ilc({"init", "job.yaml", "--store", "s.db", "--out", "u0.csv"}, dir.path()).status, 0);
+  EXPECT_EQ(read_text(dir / "u0.csv"), "time,x\n0,0\n0.5,0\n1,0\n");
+  write_text(dir / "y.csv", "time,x\n0,1\n0.5,2\n1,3\n");
+  auto r = run_ilc({"update", "--store", "s.db", "--measured", "y.csv", "--out", "u1.csv"}, dir.path());
+  ASSERT_EQ(r.status, 0) << r.err;
+  // u_1 = u_0 + L e_0 with e = -y: the output file is itself a valid input file.
+  EXPECT_EQ(read_text(dir / "u1.csv"), "time,x\n0,-1\n0.5,-2\n1,-3\n");
+  r = run_ilc({"update", "--store", "s.db", "--measured", "u1.csv", "--out", "u2.csv"}, dir.path());
+  EXPECT_EQ(r.status, 0) << r.err;
+}
+
+}  // namespace
+}  // namespace ilc::test
