@@ -135,6 +135,7 @@ int run_init(const InitOptions& o, std::ostream& out, std::ostream& err) {
   const Job job = parse_job(text, o.job.string());
   const auto names = job.axis_names();
   const Eigen::Index n = job.samples;
+  for (const auto& w : job.warnings) err << "ilc: warning: " << w << "\n";
 
   // The store exists already: with this very job and no trial yet, write u_0 again (the
   // recovery when init was killed before its output was complete); otherwise refuse.

@@ -52,7 +52,7 @@ int line_of(const YAML::Node& node) { return node.Mark().line + 1; }
 
 class Reader {
  public:
-  explicit Reader(std::string source) : source_(std::move(source)) {}
+  Reader(std::string source, std::vector<std::string>* warnings) : source_(std::move(source)), warnings_(warnings) {}
 
   [[noreturn]] void fail(int line, const std::string& key, const std::string& message) const {
     std::string where = source_ + ":" + std::to_string(line) + ": ";
@@ -80,7 +80,14 @@ class Reader {
       if (!key.IsScalar()) fail(key, path, "a key must be a plain name");
       if (!seen.insert(k).second) fail(key, full, "key given twice, expected each key once");
       if (std::find(allowed.begin(), allowed.end(), k) != allowed.end()) continue;
-      if (std::find(known.begin(), known.end(), k) != known.end()) fail(key, full, why_not_for(k, why_not));
+      if (std::find(known.begin(), known.end(), k) != known.end()) {
+        // A key of another algorithm: kept so that one job can switch `algorithm:` and
+        // compare, but never silently.
+        if (warnings_)
+          warnings_->push_back(source_ + ":" + std::to_string(line_of(key)) + ": " + full + ": ignored, " +
+                               why_not_for(k, why_not));
+        continue;
+      }
       std::string best;
       std::size_t best_d = 3;
       for (const auto& cand : known) {
@@ -96,10 +103,10 @@ class Reader {
 
   std::string why_not_for(const std::string& key, const std::string& algorithm) const {
     if (std::find(fixed_keys.begin(), fixed_keys.end(), key) != fixed_keys.end())
-      return "key '" + key + "' applies only to algorithm fixed_gain, this axis uses " + algorithm;
+      return "it applies only to algorithm fixed_gain and this axis uses " + algorithm;
     if (std::find(traditional_keys.begin(), traditional_keys.end(), key) != traditional_keys.end())
-      return "key '" + key + "' applies only to algorithm traditional, this axis uses " + algorithm;
-    return "key '" + key + "' applies only to the Kalman-filter algorithms (adaptive, fixed_gain, kalman), this axis uses " + algorithm;
+      return "it applies only to algorithm traditional and this axis uses " + algorithm;
+    return "it applies only to the Kalman-filter algorithms (adaptive, fixed_gain, kalman) and this axis uses " + algorithm;
   }
 
   double number(const YAML::Node& node, const std::string& key) const {
@@ -166,6 +173,7 @@ class Reader {
 
  private:
   std::string source_;
+  std::vector<std::string>* warnings_;
 };
 
 AlgorithmKind parse_algorithm(const Reader& r, const YAML::Node& node, const std::string& key) {
@@ -211,7 +219,8 @@ std::vector<std::string> Job::axis_names() const {
 }
 
 Job parse_job(const std::string& yaml_text, const std::string& source) {
-  Reader r(source);
+  Job job;
+  Reader r(source, &job.warnings);
   YAML::Node root;
   try {
     root = YAML::Load(yaml_text);
@@ -224,7 +233,6 @@ Job parse_job(const std::string& yaml_text, const std::string& source) {
   if (!root.IsMap()) r.fail(root, "", "got " + r.shown(root) + ", expected a mapping with keys samples, axes");
   r.check_keys(root, "", top_keys, top_keys, "");
 
-  Job job;
   job.source = source;
   if (!root["samples"]) r.fail(root, "samples", "missing key, expected the number of samples per trial (an integer >= 2)");
   {
@@ -298,7 +306,7 @@ Job parse_job(const std::string& yaml_text, const std::string& source) {
       if (ax["r_n"]) a.r_n = r.number_in(ax["r_n"], path + ".r_n", 0.0, true, HUGE_VAL, false, "a variance > 0");
       if (ax["r_delta_d"]) a.r_delta_d = r.number_in(ax["r_delta_d"], path + ".r_delta_d", 0.0, false, HUGE_VAL, false, "a variance >= 0");
       if (ax["delta_g"]) a.delta_g = r.number_in(ax["delta_g"], path + ".delta_g", 0.0, false, HUGE_VAL, false, ">= 0");
-      if (ax["kappa"]) a.kappa = r.number_in(ax["kappa"], path + ".kappa", 0.0, true, 1.0, false, "a gain in (0, 1]");
+      if (ax["kappa"] && a.algorithm == AlgorithmKind::fixed_gain) a.kappa = r.number_in(ax["kappa"], path + ".kappa", 0.0, true, 1.0, false, "a gain in (0, 1]");
       if (ax["backend"]) a.backend = parse_backend(r, ax["backend"], path + ".backend");
     } else {
       if (ax["q_filter"]) a.q_filter = r.filter(ax["q_filter"], path + ".q_filter");

@@ -55,6 +55,9 @@ struct Job {
   std::optional<double> sample_time;
   bool time_column = false;  ///< write a leading time column into output files
   std::vector<AxisSpec> axes;
+  /// Keys that the axis's algorithm does not use (kept so that a job can switch algorithms):
+  /// one message each, printed by `ilc init`.
+  std::vector<std::string> warnings;
   std::vector<std::string> axis_names() const;
 };
 

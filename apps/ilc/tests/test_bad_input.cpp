@@ -61,7 +61,6 @@ const std::vector<Case>& cases() {
       {"MissingMeasuredFile", "update_missing", "", "nope.csv: cannot open (No such file or directory)"},
       {"UnknownJobKey", "init", job_with("    zeta: 1000", "    zetta: 1000"), "job.yaml:7: axes[0].zetta: unknown key 'zetta' (did you mean 'zeta'?)"},
       {"UnknownTopKey", "init", job_with("sample_time: 0.01", "sampletime: 0.01"), "job.yaml:2: sampletime: unknown key 'sampletime' (did you mean 'sample_time'?)"},
-      {"KeyOfOtherAlgorithm", "init", job_with("    zeta: 1000", "    zeta: 1000\n    kappa: 0.5"), "job.yaml:8: axes[0].kappa: key 'kappa' applies only to algorithm fixed_gain, this axis uses adaptive"},
       {"NegativeVariance", "init", job_with("r_n: 5.0e-5", "r_n: -5.0e-5"), "job.yaml:9: axes[0].r_n: value -5.0e-5 is out of range, expected a variance > 0"},
       {"CutoffAboveOne", "init", job_with("cutoff: 0.2", "cutoff: 1.3"), "job.yaml:8: axes[0].weight_filter.cutoff: value 1.3 is out of range, expected a fraction of Nyquist in (0, 1)"},
       {"CutoffZero", "init", job_with("cutoff: 0.2", "cutoff: 0"), "axes[0].weight_filter.cutoff: value 0 is out of range"},

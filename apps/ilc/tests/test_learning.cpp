@@ -394,6 +394,42 @@ TEST(Learning, InitAgainWithTheSameJobRewritesU0AndRollbackToMinusOneRestarts) {
 namespace ilc::test {
 namespace {
 
+TEST(Learning, TheIssuesExampleJobInitialisesAndNamesTheKeysItIgnores) {
+  // The job-file example of the specification lists every key on one adaptive axis: the keys
+  // of the other algorithms are accepted (so that a job can switch `algorithm:`) with a
+  // warning each.
+  ScratchDir dir;
+  write_text(dir / "job.yaml", R"(samples: 500            # n, samples per trial
+sample_time: 0.004      # seconds
+axes:
+  - name: joint1        # the CSV column of this axis
+    reference: ref.csv  # optional, relative to the job file; without it z = y (disturbance rejection)
+    model: {num: [0.0, 0.1], den: [1.0, -0.9]}   # G(q) in powers of q^-1
+    algorithm: adaptive # adaptive | fixed_gain | kalman | traditional
+    zeta: 1000                          # W_z = zeta * I
+    weight_filter: {order: 2, cutoff: 0.2}   # W_u^-1 = H H^T, H Butterworth, cutoff / Nyquist
+    p0: 1.0e4
+    r_n: 5.0e-5
+    r_delta_d: 1.0e-6
+    delta_g: 0.5                        # Delta_G = delta_g * I
+    kappa: 0.99                         # fixed_gain only
+    q_filter: {order: 2, cutoff: 0.2}   # traditional only: lifted Q = H H^T
+    l_filter: {gain: 0.9, shift: 4}     # traditional only: (L e)(t) = gain * e(t + shift)
+)");
+  write_text(dir / "ref.csv", csv({"joint1"}, {Eigen::VectorXd::LinSpaced(500, 0.0, 1.0)}));
+  auto r = run_ilc({"init", "job.yaml", "--store", "s.db", "--out", "u0.csv"}, dir.path());
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.err.find("ilc: warning: job.yaml:14: axes[0].kappa: ignored, it applies only to algorithm fixed_gain and this axis uses adaptive\n"),
+            std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("job.yaml:15: axes[0].q_filter: ignored"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("job.yaml:16: axes[0].l_filter: ignored"), std::string::npos) << r.err;
+  // Updates do not repeat the warnings.
+  write_text(dir / "y.csv", csv({"joint1"}, {Eigen::VectorXd::Constant(500, 0.5)}));
+  r = run_ilc({"update", "--store", "s.db", "--measured", "y.csv", "--out", "u1.csv"}, dir.path());
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(r.err, "");
+}
+
 TEST(Learning, TimeColumnIsWrittenOnRequestAndIgnoredOnInput) {
   ScratchDir dir;
   write_text(dir / "job.yaml", "samples: 3\nsample_time: 0.5\ntime_column: true\naxes:\n  - name: x\n"
