@@ -80,18 +80,28 @@ TrialReport KalmanIlc::step(LearningState& state, const Vector& measured,
 
   const double kappa = o.rule == GainRule::fixed ? o.kappa : kappa_of(state.p, o.r_n);
   // (5) with (12): (I + G M)(z_hat_{k+1} - z_hat_k) = kappa (y_k - z_hat_k) - G (u_k^a - u_k),
-  // which is (13) when the applied input is the computed one.
-  Vector innovation = kappa * (measured - state.z_hat);
-  if (applied) innovation -= lq_->apply_G(*applied - state.u);
-  Vector z_next = state.z_hat + lq_->solve_S(innovation);
-  Vector u_next = lq_->control(z_next);
+  // which is (13) when the applied input is the computed one. All vectors live in the
+  // workspace, so a repeated step allocates nothing; the state is touched only at the end.
+  StepWorkspace& ws = state.workspace;
+  Vector& innovation = ws.a;
+  Vector& z_next = ws.c;
+  Vector& u_next = ws.d;
+  innovation = kappa * (measured - state.z_hat);
+  if (applied) {
+    ws.b = *applied - state.u;
+    lq_->apply_G(ws.b, z_next);
+    innovation -= z_next;
+  }
+  lq_->solve_S(innovation, ws.b);
+  z_next = state.z_hat + ws.b;
+  lq_->control(z_next, u_next);
 
   double p_new = state.p;
   if (o.rule != GainRule::fixed) {
     double r_delta = o.r_delta_d;
     if (o.rule == GainRule::adaptive) {
-      const Vector& u_applied = applied ? *applied : state.u;
-      r_delta += lq_->model_error_energy(u_next - u_applied) / static_cast<double>(n - 1);
+      ws.b = u_next - (applied ? *applied : state.u);
+      r_delta += lq_->model_error_energy(ws.b) / static_cast<double>(n - 1);
     }
     p_new = p_next(state.p, o.r_n, r_delta);
     report.p = state.p;
@@ -99,7 +109,7 @@ TrialReport KalmanIlc::step(LearningState& state, const Vector& measured,
   }
   report.kappa = kappa;
 
-  // Commit: nothing below can throw.
+  // Commit: nothing below can throw. The previous z_hat_k and u_k stay in the workspace.
   state.z_hat.swap(z_next);
   state.u.swap(u_next);
   state.p = p_new;

@@ -69,15 +69,23 @@ class DenseLq final : public LqOperator {
 
   Eigen::Index samples() const override { return G_.rows(); }
   Backend backend() const override { return Backend::dense; }
-  Vector apply_G(const Vector& x) const override { return G_ * x; }
-  Vector control(const Vector& z_hat) const override {
-    if (M_.size()) return -(M_ * z_hat);
-    Vector v = F_.transpose() * z_hat;
-    if (H_.size()) v = H_.triangularView<Eigen::Lower>() * v;
-    return -zeta_ * v;
+  void apply_G(const Vector& x, Vector& out) const override { out.noalias() = G_ * x; }
+  void control(const Vector& z_hat, Vector& out) const override {
+    if (M_.size()) {
+      out.noalias() = -(M_ * z_hat);
+      return;
+    }
+    out.noalias() = F_.transpose() * z_hat;
+    if (H_.size()) H_.triangularView<Eigen::Lower>().applyThisOnTheLeft(out);
+    out *= -zeta_;
   }
-  Vector solve_S(const Vector& v) const override {
-    return M_.size() ? Vector(S_lu_.solve(v)) : Vector(S_llt_.solve(v));
+  void solve_S(const Vector& v, Vector& out) const override {
+    if (M_.size()) {
+      out = S_lu_.solve(v);
+    } else {
+      out = v;
+      S_llt_.solveInPlace(out);
+    }
   }
   double model_error_energy(const Vector& du) const override {
     return GD_.size() ? (GD_ * du).squaredNorm() : delta_g_ * delta_g_ * (G_ * du).squaredNorm();

@@ -20,10 +20,9 @@
 //   Sigma_t = C P_t C^T + zeta D^2 + 1
 //   K_t     = (A P_t C^T + zeta B D) / Sigma_t
 //   P_{t+1} = Abar_t P_t Abar_t^T + zeta (B - K_t D)(B - K_t D)^T + K_t K_t^T,  Abar_t = A - K_t C
-// depends only on the design and is run once, in the constructor, in long double (extended
-// precision on x86-64): in companion coordinates P_t can be far larger than C P_t C^T (nearly
-// cancelling poles and zeros), and double precision then loses up to ~1e-8 relative.
-// (K_t, Sigma_t) are stored until they are stationary (see kBlock), then one constant pair.
+// depends only on the design and is run once, in the constructor, in quadruple precision (see
+// RiccatiReal). (K_t, Sigma_t) are stored until they are stationary (see kBlock), then one
+// constant pair.
 #include "ilc/lq.hpp"
 
 #include <algorithm>
@@ -35,17 +34,24 @@
 namespace ilc {
 namespace {
 
-/// Stationarity of the Riccati recursion, judged once per block of kBlock steps from the largest
-/// relative change per step of (P_t, K_t, Sigma_t) in the block, c_b, and the spectral radius
-/// rho of the closed-loop matrix Abar_t (the changes decay like rho^(2t)):
-///  - converged:  c_b / (1 - rho^2) <= kTailTolerance (the sum of all later changes is below
-///    double rounding), or
-///  - stagnated:  c_b <= kFloorCap and c_b has not halved over the blocks in which it should
-///    have fallen by 4x at rate rho^2: the change is then the rounding floor of the recursion,
-///    and the error the freeze adds is of the size the recursion's own rounding already has.
+/// The Riccati recursion runs in quadruple precision where the compiler has it (__float128:
+/// GCC and Clang on x86-64, software arithmetic), else in long double. In companion coordinates
+/// P_t can be far larger than C P_t C^T (clustered poles, nearly cancelling poles and zeros), and
+/// the update loses digits to cancellation: up to ~1e-8 relative in double, ~1e-9 in 80-bit
+/// long double for a 4th-order Butterworth H at cutoff 0.02; quadruple precision leaves the
+/// stored (double) gains exact to rounding in every case tested.
+#if defined(__SIZEOF_FLOAT128__) && !defined(ILC_NO_FLOAT128)
+__extension__ typedef __float128 RiccatiReal;
+#else
+typedef long double RiccatiReal;
+#endif
+
+/// Stationarity: once per block of kBlock steps, the largest relative change per step of
+/// (P_t, K_t, Sigma_t) in the block, c_b, is compared with kStationaryTolerance. The changes
+/// decay like rho^(2t) (rho the spectral radius of the stationary closed loop Abar), so the sum of
+/// all later changes is at most c_b / (1 - rho^2): below double rounding for rho <= 0.9999.
 constexpr int kBlock = 64;
-constexpr double kTailTolerance = 1e-17;
-constexpr double kFloorCap = 1e-12;
+constexpr double kStationaryTolerance = 1e-20;
 
 /// Largest model order with an unrolled (fixed-size) kernel; larger orders use a generic loop.
 constexpr int kMaxFixedOrder = 12;
@@ -198,34 +204,13 @@ struct Factorisation {
   Eigen::Index stored() const { return static_cast<Eigen::Index>(inv_sigma.size()); }
 };
 
-/// rho(Abar) estimated from above as |Abar^kBlock|_F^(1/kBlock) (Gelfand's formula), Abar the
-/// closed-loop matrix with first column -c and a shift above the diagonal.
 template <class Real>
-double spectral_radius_estimate(const std::vector<Real>& c, std::vector<double>& power,
-                                std::vector<double>& square) {
-  const int m = static_cast<int>(c.size());
-  std::fill(power.begin(), power.end(), 0.0);
-  for (int i = 0; i < m; ++i) {
-    power[static_cast<std::size_t>(i) * m] = -static_cast<double>(c[i]);
-    if (i + 1 < m) power[static_cast<std::size_t>(i) * m + i + 1] = 1.0;
-  }
-  static_assert((kBlock & (kBlock - 1)) == 0, "kBlock must be a power of two");
-  for (int p = 1; p < kBlock; p *= 2) {
-    for (int i = 0; i < m; ++i)
-      for (int j = 0; j < m; ++j) {
-        double sum = 0.0;
-        for (int l = 0; l < m; ++l) sum += power[i * m + l] * power[l * m + j];
-        square[static_cast<std::size_t>(i) * m + j] = sum;
-      }
-    power.swap(square);
-  }
-  double norm = 0.0;
-  for (const double v : power) norm += v * v;
-  return std::pow(std::sqrt(norm), 1.0 / kBlock);
+Real abs_value(Real x) {
+  return x < 0 ? -x : x;
 }
 
 Factorisation factorise(const Polynomials& f, double zeta_in, Eigen::Index n) {
-  using Real = long double;
+  using Real = RiccatiReal;
   const int m = f.m;
   const Real zeta = zeta_in;
   Factorisation fac;
@@ -245,9 +230,7 @@ Factorisation factorise(const Polynomials& f, double zeta_in, Eigen::Index n) {
   std::vector<Real> P(static_cast<std::size_t>(m) * m, 0.0), AP(P.size()), Pn(P.size());
   std::vector<Real> K(m), K_prev(m, 0.0), c(m), r(m);
   Real sigma_prev = 0;
-  Real block_change = 0;
-  std::vector<double> block_history;
-  std::vector<double> power(P.size()), square(P.size());
+  Real block_change = 0;  // squared relative change
   fac.gains.reserve(static_cast<std::size_t>(std::min<Eigen::Index>(n, 4096)) * m);
   fac.inv_sigma.reserve(static_cast<std::size_t>(std::min<Eigen::Index>(n, 4096)));
 
@@ -288,39 +271,28 @@ Factorisation factorise(const Polynomials& f, double zeta_in, Eigen::Index n) {
         P[idx(j, i)] = v;
       }
     }
-    if (!std::isfinite(norm_p)) {
+    if (!std::isfinite(static_cast<double>(norm_p))) {
       throw InvalidArgument(
           "model G: the Riccati recursion of the structured backend overflowed at sample " +
           std::to_string(t) + "; expected a stable G (or at least F = G H detectable)");
     }
 
-    // Stationarity of (P_t, K_t, Sigma_t): relative change per step.
+    // Stationarity of (P_t, K_t, Sigma_t): squared relative change per step.
     Real norm_k = 0, norm_dk = 0;
     for (int i = 0; i < m; ++i) {
-      norm_k = std::max(norm_k, std::abs(K[i]));
-      norm_dk = std::max(norm_dk, std::abs(K[i] - K_prev[i]));
+      norm_k = std::max(norm_k, abs_value(K[i]));
+      norm_dk = std::max(norm_dk, abs_value(K[i] - K_prev[i]));
     }
-    const Real change =
-        std::max({norm_p > 0 ? std::sqrt(norm_dp / norm_p) : Real(0),
-                  norm_k > 0 ? norm_dk / norm_k : Real(0), std::abs(sigma - sigma_prev) / sigma});
+    const Real dsigma = (sigma - sigma_prev) / sigma;
+    const Real change = std::max({norm_p > 0 ? norm_dp / norm_p : Real(0),
+                                  norm_k > 0 ? (norm_dk / norm_k) * (norm_dk / norm_k) : Real(0),
+                                  dsigma * dsigma});
     if (t > 0) block_change = std::max(block_change, change);
     K_prev = K;
     sigma_prev = sigma;
     if ((t + 1) % kBlock == 0) {
-      const double rho = spectral_radius_estimate(c, power, square);
-      const double cb = static_cast<double>(block_change);
-      block_history.push_back(cb);
+      if (block_change <= Real(kStationaryTolerance) * Real(kStationaryTolerance)) break;
       block_change = 0;
-      if (rho < 1.0) {
-        const double decay = std::pow(rho, 2.0 * kBlock);  // predicted factor per block
-        if (cb / (1.0 - rho * rho) <= kTailTolerance) break;
-        const std::size_t span =
-            decay < 0.25 ? 1
-                         : static_cast<std::size_t>(
-                               std::ceil(std::log(0.25) / std::log(std::min(decay, 0.999999))));
-        const std::size_t b = block_history.size() - 1;
-        if (cb <= kFloorCap && b >= span && cb >= 0.5 * block_history[b - span]) break;
-      }
     }
   }
   fac.gain_inf.assign(fac.gains.end() - m, fac.gains.end());
@@ -421,16 +393,15 @@ class StructuredLq final : public LqOperator {
 
   // Inputs are checked for their length (the kernels work on raw arrays); like the dense
   // backend, values are not scanned (the algorithms validate their signals once per step).
-  Vector apply_G(const Vector& x) const override {
+  void apply_G(const Vector& x, Vector& y) const override {
     require_length(x, "apply_G: x");
-    Vector y(n_);
+    y.resize(n_);
     filter(g_, x.data(), y.data(), n_, false);
-    return y;
   }
 
-  Vector control(const Vector& z_hat) const override {  // -zeta H H^T G^T z
+  void control(const Vector& z_hat, Vector& u) const override {  // -zeta H H^T G^T z
     require_length(z_hat, "control: z_hat");
-    Vector u(n_);
+    u.resize(n_);
     if (has_h_) {
       filter(g_, z_hat.data(), u.data(), n_, true);
       filter(h_, u.data(), u.data(), n_, true);
@@ -438,18 +409,16 @@ class StructuredLq final : public LqOperator {
     } else {
       filter(g_, z_hat.data(), u.data(), n_, true, -zeta_);
     }
-    return u;
   }
 
-  Vector solve_S(const Vector& v) const override {
+  void solve_S(const Vector& v, Vector& y) const override {
     require_length(v, "solve_S: v");
-    Vector y(n_);
+    y.resize(n_);
     if (fac_.m == 0) {
       y = fac_.inv_sigma_inf * v;
     } else {
       dispatch<Solve>(fac_.m, fac_, v.data(), y.data(), n_);
     }
-    return y;
   }
 
   double model_error_energy(const Vector& du) const override {

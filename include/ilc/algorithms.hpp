@@ -13,14 +13,28 @@
 
 namespace ilc {
 
+/// Memory that one step lends to the next, so that repeated steps on long trials allocate
+/// nothing (at n = 10^6, touching fresh memory costs more than the arithmetic). It is not part
+/// of the learning state's value: copies start empty, and a saved state need not include it.
+struct StepWorkspace {
+  StepWorkspace() = default;
+  StepWorkspace(const StepWorkspace&) {}
+  StepWorkspace& operator=(const StepWorkspace&) { return *this; }
+  StepWorkspace(StepWorkspace&&) noexcept = default;
+  StepWorkspace& operator=(StepWorkspace&&) noexcept = default;
+  ~StepWorkspace() = default;
+  Vector a, b, c, d;
+};
+
 /// The learning state before trial k: everything a step needs besides the design. It can be
-/// saved and restored exactly (all members are plain numbers).
+/// saved and restored exactly (all members but the workspace are plain numbers).
 struct LearningState {
   long iteration = 0;  ///< k
   Vector u;            ///< u_k, the input for trial k as the algorithm computed it
   Vector z_hat;        ///< z_hat_k (Kalman-filter algorithms; empty otherwise)
   double p = 0.0;      ///< p_k (scalar Kalman recursions)
   Matrix P;            ///< P_k (full-covariance filter only)
+  StepWorkspace workspace;  ///< reused memory, not part of the value
 };
 
 /// What one between-trial step used and produced.

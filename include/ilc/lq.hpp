@@ -37,19 +37,27 @@ enum class Backend { automatic, dense, structured };
 
 /// The precomputed operators of one LQ design over n samples. Immutable once built; safe to
 /// share between threads.
+///
+/// Each operation writes into `out`, which is resized to n when it has another size, so that a
+/// caller reusing its vectors allocates nothing; `out` must not be the input vector. The
+/// value-returning forms below are for convenience.
 class LqOperator {
  public:
   virtual ~LqOperator() = default;
   virtual Eigen::Index samples() const = 0;
   virtual Backend backend() const = 0;
-  /// G x.
-  virtual Vector apply_G(const Vector& x) const = 0;
-  /// -M z = -W_u^-1 G^T W_z z, the input of (12).
-  virtual Vector control(const Vector& z_hat) const = 0;
-  /// S^-1 v = (I + G W_u^-1 G^T W_z)^-1 v, the solve in (13).
-  virtual Vector solve_S(const Vector& v) const = 0;
+  /// out = G x.
+  virtual void apply_G(const Vector& x, Vector& out) const = 0;
+  /// out = -M z = -W_u^-1 G^T W_z z, the input of (12).
+  virtual void control(const Vector& z_hat, Vector& out) const = 0;
+  /// out = S^-1 v = (I + G W_u^-1 G^T W_z)^-1 v, the solve in (13).
+  virtual void solve_S(const Vector& v, Vector& out) const = 0;
   /// du^T Delta_G^T G^T G Delta_G du = |G Delta_G du|^2.
   virtual double model_error_energy(const Vector& du) const = 0;
+
+  Vector apply_G(const Vector& x) const { Vector out; apply_G(x, out); return out; }
+  Vector control(const Vector& z_hat) const { Vector out; control(z_hat, out); return out; }
+  Vector solve_S(const Vector& v) const { Vector out; solve_S(v, out); return out; }
 };
 
 using LqOperatorPtr = std::shared_ptr<const LqOperator>;
