@@ -286,6 +286,31 @@ TEST(StructuredLq, LargeZetaStaysAccurate) {
   }
 }
 
+// A low cutoff clusters the poles of H near 1 (4th-order Butterworth at 0.02 of Nyquist): the
+// companion coordinates are then badly conditioned and the Riccati recursion needs its extended
+// precision. Both backends are compared with the long-double reference; both lose about the same
+// (~1e-12) to filtering in these coordinates, so the structured error is asserted to be within
+// 10x of the dense one.
+TEST(StructuredLq, LowCutoffButterworthStaysAccurate) {
+  std::mt19937_64 rng(20260107);
+  for (const double zeta : {1e-2, 1.0, 1e4}) {
+    Case c;
+    c.G = TransferFunction({0.0, 0.01}, {1.0, -0.99});
+    c.w.zeta = zeta;
+    c.w.H = butterworth(4, 0.02);
+    c.n = 250;
+    SCOPED_TRACE("zeta " + std::to_string(zeta));
+    const Vector v = random_vector(rng, c.n);
+    const Vector yr = reference_solve(c, v);
+    const Vector ys = make_structured_lq(c.G, c.w, c.n)->solve_S(v);
+    const Vector yd = make_dense_lq(c.G, c.w, c.n)->solve_S(v);
+    std::printf("[ structured ] Butterworth(4, 0.02), zeta %.0e: vs long double structured %.3g,"
+                " dense %.3g\n", zeta, relative_error(ys, yr), relative_error(yd, yr));
+    EXPECT_LE(relative_error(ys, yr), std::max(1e-13, 10.0 * relative_error(yd, yr)));
+    EXPECT_TRUE(near_relative(ys, yd, kTol));
+  }
+}
+
 // The kernels are unrolled for orders up to 12; F of order 14 takes the generic loops, static
 // gains (order 0) the scalar path, and a static G with a dynamic H the mixed one.
 TEST(StructuredLq, GenericAndStaticOrdersMatchDense) {
