@@ -8,7 +8,7 @@
 // with Q = 2nd-order Butterworth at 0.2 (zero phase) and L = 0.9 q^4.
 //
 // Run: example_01_paper_simulation [--quick] [--trials K]
-#include "ilc/ilc.hpp"
+#include "example_plant.hpp"
 
 #include <cmath>
 #include <cstdio>
@@ -18,29 +18,8 @@
 
 using namespace ilc;
 
-namespace {
-
-/// The plant used by the example and by the tests of the paper's design.
-TransferFunction true_plant() {
-  // G0 = G * R with R an unmodelled resonance at 0.3 of Nyquist (pole radius 0.8, damping
-  // ratio ~0.23) with unit static gain.
-  const double rho = 0.8, theta = 0.3 * std::numbers::pi;
-  const double a1 = -2.0 * rho * std::cos(theta), a2 = rho * rho;
-  const TransferFunction resonance({1.0 + a1 + a2}, {1.0, a1, a2});
-  return TransferFunction({0.0, 0.1}, {1.0, -0.9}).series(resonance);
-}
-
-Vector reference(Eigen::Index n) {
-  // A smooth move of 1 rad and back: raised-cosine segments with rests.
-  Vector r(n);
-  for (Eigen::Index t = 0; t < n; ++t) {
-    const double s = static_cast<double>(t) / static_cast<double>(n - 1);
-    r[t] = 0.5 * (1.0 - std::cos(2.0 * std::numbers::pi * std::min(1.0, 1.25 * s)));
-  }
-  return r;
-}
-
-}  // namespace
+using example::reference;
+using example::true_plant;
 
 int main(int argc, char** argv) {
   int trials = 30;

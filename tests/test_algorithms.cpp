@@ -334,14 +334,7 @@ INSTANTIATE_TEST_SUITE_P(AllAlgorithms, Contract, ::testing::ValuesIn(cases()),
                          [](const auto& info) { return info.param.label; });
 
 TEST(Validation, ConstructorsNameTheBadParameter) {
-  const auto message = [](auto&& f) {
-    try {
-      f();
-    } catch (const InvalidArgument& e) {
-      return std::string(e.what());
-    }
-    return std::string("no exception");
-  };
+  const auto message = [](auto&& f) { return testing::error_message(f); };
   const auto lq = make_dense_lq(paper_model(), paper_weights(), 10);
   KalmanOptions o;
   o.r_n = -1.0;

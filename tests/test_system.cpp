@@ -17,14 +17,7 @@ TEST(TransferFunction, NormalisesByA0AndTrimsTrailingZeros) {
 }
 
 TEST(TransferFunction, RejectsBadCoefficientsNamingThem) {
-  const auto message = [](auto&& f) {
-    try {
-      f();
-    } catch (const InvalidArgument& e) {
-      return std::string(e.what());
-    }
-    return std::string("no exception");
-  };
+  const auto message = [](auto&& f) { return testing::error_message(f); };
   EXPECT_EQ(message([] { TransferFunction({1.0}, {0.0, 1.0}); }),
             "denominator coefficient a0 0 must be nonzero (it multiplies y(t))");
   EXPECT_EQ(message([] { TransferFunction({}, {1.0}); }),

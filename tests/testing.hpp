@@ -38,6 +38,17 @@ inline ::testing::AssertionResult near_relative(const Matrix& actual, const Matr
 #define ILC_EXPECT_NEAR_REL(actual, expected, tol) \
   EXPECT_TRUE(::ilc::testing::near_relative((actual), (expected), (tol)))
 
+/// The message of the InvalidArgument that f throws, or "no exception".
+template <class F>
+std::string error_message(F&& f) {
+  try {
+    f();
+  } catch (const InvalidArgument& e) {
+    return e.what();
+  }
+  return "no exception";
+}
+
 /// A stable random transfer function of the given order: real or complex pole pairs with
 /// radius in [0.1, max_radius], numerator random with b0 = 0 when strictly_proper.
 inline TransferFunction random_stable(std::mt19937_64& rng, int order, bool strictly_proper,
