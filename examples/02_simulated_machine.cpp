@@ -26,7 +26,6 @@ using example::true_plant;
 
 int main(int argc, char** argv) {
   std::vector<std::string> args(argv + 1, argv + argc);
-  if (args.size() >= 1 && args[0] == "--quick") return 0;  // registered as a test: nothing to read
   if (args.size() >= 2 && args[0] == "--write-reference") {
     const Eigen::Index n = args.size() >= 4 && args[2] == "--samples" ? std::stol(args[3]) : 500;
     std::ofstream out(args[1]);
