@@ -1,8 +1,9 @@
 // Structured (O(n)) backend: the design (Riccati recursion until stationary) and one
-// between-trial step of Algorithm 1 (KalmanIlc, adaptive rule) at n = 1e3 ... 1e6, plus 1e7 as
-// a separate, opt-in size (--benchmark_filter=.*/10000000). Two designs: the paper's (G order 1,
-// H 2nd-order Butterworth: F of order 3) and a heavy one (G order 4 lightly damped, H
-// 4th-order Butterworth: F of order 8). The dense backend is in bench_dense.cpp.
+// between-trial step of Algorithm 1 (KalmanIlc, adaptive rule) at n = 1e3 ... 1e6, plus 1e7
+// under the name prefix Huge/ (about 0.6 GB; leave it out with --benchmark_filter=-Huge).
+// Two designs: the paper's (G order 1, H 2nd-order Butterworth: F of order 3) and a heavy one
+// (G order 4 lightly damped, H 4th-order Butterworth: F of order 8). The dense backend is in
+// bench_dense.cpp.
 #include "ilc/ilc.hpp"
 
 #include <benchmark/benchmark.h>
@@ -66,7 +67,7 @@ BENCHMARK(BM_StructuredDesign<paper>)->Apply(sizes)->Unit(benchmark::kMillisecon
 BENCHMARK(BM_StructuredDesign<heavy>)->Apply(sizes)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_StructuredStep<paper>)->Apply(sizes)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_StructuredStep<heavy>)->Apply(sizes)->Unit(benchmark::kMillisecond);
-// n = 1e7 (about 0.6 GB for the step): run with --benchmark_filter=Huge.
+// n = 1e7 (about 0.6 GB for the step): only these with --benchmark_filter=Huge, none with -Huge.
 BENCHMARK(BM_StructuredDesign<paper>)->Name("Huge/BM_StructuredDesign<paper>")->Arg(10000000)
     ->Unit(benchmark::kMillisecond)->Iterations(3);
 BENCHMARK(BM_StructuredStep<paper>)->Name("Huge/BM_StructuredStep<paper>")->Arg(10000000)
