@@ -9,10 +9,10 @@
 // Not a Google Benchmark: one process per size is the point.
 //
 // `keep` tunes glibc's allocator for this process so that freed blocks stay mapped
-// (M_MMAP_MAX = 0: all blocks from the heap; M_TRIM_THRESHOLD = -1: the heap is never trimmed): the step's temporaries are then
-// reused instead of being page-faulted in again every trial. On the VM these numbers were taken
-// on a page fault costs about 10 us, so with the default allocator a step at n = 1e6 spends most
-// of its time faulting in the ~6 fresh 8 MB temporaries KalmanIlc::step allocates.
+// (M_MMAP_MAX = 0: all blocks from the heap; M_TRIM_THRESHOLD = -1: the heap is never trimmed), so
+// that temporaries are reused instead of being page-faulted in again every trial. Before the step
+// became allocation-free (commit 30d0b54) this made the difference between 68 ms and 20 ms at
+// n = 1e6 on the VM of docs/structured-backend.md; now the two modes agree.
 #include "ilc/ilc.hpp"
 
 #include <malloc.h>
@@ -104,8 +104,8 @@ int main(int argc, char** argv) {
   const long baseline = current_rss_bytes();
 
   const double c0 = thread_cpu_seconds(), w0 = wall_seconds();
-  const ilc::LqOperatorPtr lq = backend == "dense" ? ilc::make_dense_lq(d.G, d.w, n)
-                                                   : ilc::make_structured_lq(d.G, d.w, n);
+  const ilc::LqOperatorPtr lq =
+      backend == "dense" ? ilc::make_dense_lq(d.G, d.w, n) : ilc::make_structured_lq(d.G, d.w, n);
   const double design_cpu = thread_cpu_seconds() - c0, design_wall = wall_seconds() - w0;
 
   const ilc::KalmanIlc ilc(lq, ilc::KalmanOptions{});
@@ -122,10 +122,11 @@ int main(int argc, char** argv) {
   }
   const long peak = peak_rss_bytes();
   std::printf(
-      "backend=%s n=%ld malloc=%s design_ms_cpu=%.4g design_ms_wall=%.4g step_ms_cpu=%.4g step_ms_wall=%.4g "
+      "backend=%s n=%ld malloc=%s design_ms_cpu=%.4g design_ms_wall=%.4g step_ms_cpu=%.4g "
+      "step_ms_wall=%.4g "
       "peak_rss=%ld baseline_rss=%ld bytes_per_sample=%.1f\n",
-      backend.c_str(), static_cast<long>(n), keep ? "keep" : "default", 1e3 * design_cpu, 1e3 * design_wall,
-      1e3 * median(cpu), 1e3 * median(wall), peak, baseline,
+      backend.c_str(), static_cast<long>(n), keep ? "keep" : "default", 1e3 * design_cpu,
+      1e3 * design_wall, 1e3 * median(cpu), 1e3 * median(wall), peak, baseline,
       static_cast<double>(peak - baseline) / static_cast<double>(n));
   return 0;
 }

@@ -68,10 +68,16 @@ BENCHMARK(BM_StructuredDesign<heavy>)->Apply(sizes)->Unit(benchmark::kMillisecon
 BENCHMARK(BM_StructuredStep<paper>)->Apply(sizes)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_StructuredStep<heavy>)->Apply(sizes)->Unit(benchmark::kMillisecond);
 // n = 1e7 (about 0.6 GB for the step): only these with --benchmark_filter=Huge, none with -Huge.
-BENCHMARK(BM_StructuredDesign<paper>)->Name("Huge/BM_StructuredDesign<paper>")->Arg(10000000)
-    ->Unit(benchmark::kMillisecond)->Iterations(3);
-BENCHMARK(BM_StructuredStep<paper>)->Name("Huge/BM_StructuredStep<paper>")->Arg(10000000)
-    ->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_StructuredDesign<paper>)
+    ->Name("Huge/BM_StructuredDesign<paper>")
+    ->Arg(10000000)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(3);
+BENCHMARK(BM_StructuredStep<paper>)
+    ->Name("Huge/BM_StructuredStep<paper>")
+    ->Arg(10000000)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(3);
 
 }  // namespace
 

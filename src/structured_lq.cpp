@@ -148,8 +148,8 @@ auto dispatch(int m, Args&&... args) {
 
 template <int M>
 struct Filter {
-  static void run(const Polynomials& p, const double* in, double* out, Eigen::Index n,
-                  bool reverse, double scale) {
+  static void run(const Polynomials& p, const double* in, double* out, Eigen::Index n, bool reverse,
+                  double scale) {
     if (reverse) {
       filter_kernel<M, true>(p, in, out, n, scale);
     } else {
@@ -257,7 +257,7 @@ Factorisation factorise(const Polynomials& f, double zeta_in, Eigen::Index n) {
     for (int i = 0; i < m; ++i) {
       for (int j = 0; j <= i; ++j) {  // (Abar P Abar^T)_ij = AP_i,j+1 - c_j AP_i,0
         const Real v = (j + 1 < m ? AP[idx(i, j + 1)] : 0) - c[j] * AP[idx(i, 0)] +
-                         zeta * r[i] * r[j] + K[i] * K[j];
+                       zeta * r[i] * r[j] + K[i] * K[j];
         Pn[idx(i, j)] = v;
       }
     }
@@ -284,9 +284,9 @@ Factorisation factorise(const Polynomials& f, double zeta_in, Eigen::Index n) {
       norm_dk = std::max(norm_dk, abs_value(K[i] - K_prev[i]));
     }
     const Real dsigma = (sigma - sigma_prev) / sigma;
-    const Real change = std::max({norm_p > 0 ? norm_dp / norm_p : Real(0),
-                                  norm_k > 0 ? (norm_dk / norm_k) * (norm_dk / norm_k) : Real(0),
-                                  dsigma * dsigma});
+    const Real change =
+        std::max({norm_p > 0 ? norm_dp / norm_p : Real(0),
+                  norm_k > 0 ? (norm_dk / norm_k) * (norm_dk / norm_k) : Real(0), dsigma * dsigma});
     if (t > 0) block_change = std::max(block_change, change);
     K_prev = K;
     sigma_prev = sigma;
@@ -304,7 +304,8 @@ Factorisation factorise(const Polynomials& f, double zeta_in, Eigen::Index n) {
   return fac;
 }
 
-/// y = S^-1 v (y and v may be the same array): the forward innovations pass and the backward adjoint pass.
+/// y = S^-1 v (y and v may be the same array): the forward innovations pass and the backward
+/// adjoint pass.
 template <int M>
 void solve_kernel(const Factorisation& f, const double* v, double* y, Eigen::Index n) {
   const int m = M > 0 ? M : f.m;
@@ -342,7 +343,8 @@ void solve_kernel(const Factorisation& f, const double* v, double* y, Eigen::Ind
     for (int i = 0; i < m; ++i) c[i] = a[i] + K[i];
     forward(t, K, c, f.inv_sigma[t]);
   }
-  for (Eigen::Index t = T; t < n; ++t) forward(t, f.gain_inf.data(), f.c_inf.data(), f.inv_sigma_inf);
+  for (Eigen::Index t = T; t < n; ++t)
+    forward(t, f.gain_inf.data(), f.c_inf.data(), f.inv_sigma_inf);
 
   // Backward (the transpose of the forward map): lam_{n-1} = 0,
   //   y_t = s_t + K_t^T lam,  lam <- Abar_t^T lam - C^T s_t, i.e.

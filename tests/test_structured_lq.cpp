@@ -126,9 +126,9 @@ TEST(StructuredLq, OperationsMatchDenseOnRandomDesigns) {
       EXPECT_TRUE(near_relative(s->apply_G(x), d->apply_G(x), kTol));
       EXPECT_TRUE(near_relative(s->control(x), d->control(x), kTol));
       EXPECT_TRUE(near_relative(e_s, e_d, kTol));
-      worst_products = std::max({worst_products, relative_error(s->apply_G(x), d->apply_G(x)),
-                                 relative_error(s->control(x), d->control(x)),
-                                 relative_error(e_s, e_d)});
+      worst_products =
+          std::max({worst_products, relative_error(s->apply_G(x), d->apply_G(x)),
+                    relative_error(s->control(x), d->control(x)), relative_error(e_s, e_d)});
 
       const Vector ys = s->solve_S(x);
       const Vector yd = d->solve_S(x);
@@ -211,8 +211,8 @@ TEST(StructuredLq, KalmanIlcRunsMatchDense) {
       worst.p = std::max(worst.p, e.p);
     }
   }
-  std::printf("[ structured ] KalmanIlc, 25 trials, %d runs: worst u %.3g, kappa %.3g, p %.3g\n",
-              i, worst.u, worst.kappa, worst.p);
+  std::printf("[ structured ] KalmanIlc, 25 trials, %d runs: worst u %.3g, kappa %.3g, p %.3g\n", i,
+              worst.u, worst.kappa, worst.p);
 }
 
 // The paper's design (Section V-C) with the adaptive rule, the case the CLI runs by default.
@@ -247,9 +247,10 @@ TEST(StructuredLq, AgreementDoesNotDegradeWithHorizon) {
                                   make_dense_lq(c.G, c.w, c.n)->solve_S(v));
     run_err[j] = compare_runs(c, GainRule::adaptive, 20, 11).u;
   }
-  std::printf("[ structured ] lightly damped, zeta 1e4: solve_S vs dense %.3g (n 250) %.3g (n 2000);"
-              " run u %.3g (n 250) %.3g (n 2000)\n",
-              solve_err[0], solve_err[1], run_err[0], run_err[1]);
+  std::printf(
+      "[ structured ] lightly damped, zeta 1e4: solve_S vs dense %.3g (n 250) %.3g (n 2000);"
+      " run u %.3g (n 250) %.3g (n 2000)\n",
+      solve_err[0], solve_err[1], run_err[0], run_err[1]);
   EXPECT_LE(solve_err[1], 10.0 * std::max(solve_err[0], 1e-15));
   EXPECT_LE(run_err[1], 10.0 * std::max(run_err[0], 1e-15));
 
@@ -304,8 +305,10 @@ TEST(StructuredLq, LowCutoffButterworthStaysAccurate) {
     const Vector yr = reference_solve(c, v);
     const Vector ys = make_structured_lq(c.G, c.w, c.n)->solve_S(v);
     const Vector yd = make_dense_lq(c.G, c.w, c.n)->solve_S(v);
-    std::printf("[ structured ] Butterworth(4, 0.02), zeta %.0e: vs long double structured %.3g,"
-                " dense %.3g\n", zeta, relative_error(ys, yr), relative_error(yd, yr));
+    std::printf(
+        "[ structured ] Butterworth(4, 0.02), zeta %.0e: vs long double structured %.3g,"
+        " dense %.3g\n",
+        zeta, relative_error(ys, yr), relative_error(yd, yr));
     EXPECT_LE(relative_error(ys, yr), std::max(1e-13, 10.0 * relative_error(yd, yr)));
     EXPECT_TRUE(near_relative(ys, yd, kTol));
   }
@@ -339,7 +342,8 @@ TEST(StructuredLq, GenericAndStaticOrdersMatchDense) {
 TEST(StructuredLq, RejectsExplicitMatricesAndBadSizes) {
   const TransferFunction G = ilc::testing::paper_model();
   const Eigen::Index n = 10;
-  const auto expect_message = [&](const LqWeights& w, Eigen::Index samples, const std::string& part) {
+  const auto expect_message = [&](const LqWeights& w, Eigen::Index samples,
+                                  const std::string& part) {
     try {
       make_structured_lq(G, w, samples);
       ADD_FAILURE() << "no exception, expected one naming " << part;
