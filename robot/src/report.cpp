@@ -52,6 +52,25 @@ std::vector<double> series(const std::vector<const IterationRecord*>& v, double 
   return out;
 }
 
+/// Where a per-iteration error series is smallest and how far it has grown from there by the
+/// last iteration; it "grows" when the last value is over 1.5x the minimum reached earlier.
+struct Growth {
+  int kmin = 0;
+  double min = 0.0;
+  double growth = 1.0;
+  bool grows = false;
+};
+
+Growth growth_of(const std::vector<double>& y) {
+  Growth g;
+  const auto it = std::min_element(y.begin(), y.end());
+  g.kmin = static_cast<int>(it - y.begin());
+  g.min = *it;
+  g.growth = y.back() / *it;
+  g.grows = g.growth > 1.5 && g.kmin < static_cast<int>(y.size()) - 1;
+  return g;
+}
+
 double mean_tail(const std::vector<double>& v, std::size_t from) {
   double s = 0.0;
   std::size_t n = 0;
@@ -124,17 +143,14 @@ std::vector<Claim> evaluate_claims(const ComparisonResult& r) {
       for (int m = 1; m <= 3; ++m) {
         const auto y = series(get(e, "fixed_gain", m), &IterationRecord::motor_2);
         if (y.empty()) continue;
-        const auto it = std::min_element(y.begin(), y.end());
-        const int kmin = static_cast<int>(it - y.begin());
-        const double growth = y.back() / *it;
-        const bool g = growth > 1.5 && kmin < K - 1;
-        grows += g;
+        const Growth g = growth_of(y);
+        grows += g.grows;
         ++total;
         if (e == exps.front() && m == 1) {
-          m1e1 = g;
-          m1e1_k = kmin;
+          m1e1 = g.grows;
+          m1e1_k = g.kmin;
         }
-        obs << e << " m" << m << ": min at k=" << kmin << ", last/min " << fixed(growth, 2) << "; ";
+        obs << e << " m" << m << ": min at k=" << g.kmin << ", last/min " << fixed(g.growth, 2) << "; ";
       }
     }
     obs << "grows in " << grows << " of " << total << " (paper: only motor 1 of exp 1).";
@@ -153,15 +169,12 @@ std::vector<Claim> evaluate_claims(const ComparisonResult& r) {
       for (int m = 1; m <= 3; ++m) {
         const auto y = series(get(e, "fixed_gain_alone", m), &IterationRecord::motor_2);
         if (y.empty()) continue;
-        const auto it = std::min_element(y.begin(), y.end());
-        const int kmin = static_cast<int>(it - y.begin());
-        const double growth = y.back() / *it;
-        const bool g = growth > 1.5 && kmin < K - 1;
-        grows += g;
+        const Growth g = growth_of(y);
+        grows += g.grows;
         ++total;
-        if (e == exps.front() && m == 1) m1e1 = g;
-        obs << e << " m" << m << ": min " << fixed(*it, 4) << " at k=" << kmin << ", last/min " << fixed(growth, 2)
-            << "; ";
+        if (e == exps.front() && m == 1) m1e1 = g.grows;
+        obs << e << " m" << m << ": min " << fixed(g.min, 4) << " at k=" << g.kmin << ", last/min "
+            << fixed(g.growth, 2) << "; ";
       }
     }
     obs << "grows in " << grows << " of " << total << " when each motor learns alone.";
