@@ -1,37 +1,26 @@
-// Dense reference backend: design (O(n^3), one LU of S per design) and one between-trial step
-// of Algorithm 1 (O(n^2)) at n = 250, 1000, 4000.
-#include "ilc/ilc.hpp"
+// Dense reference backend: design (O(n^3): S = I + zeta F F^T and its Cholesky factors, once
+// per design) and one between-trial step of Algorithm 1 (O(n^2)) at n = 250, 1000, 4000.
+#include "designs.hpp"
 
 #include <benchmark/benchmark.h>
 
 namespace {
 
-ilc::LqWeights paper_weights() {
-  ilc::LqWeights w;
-  w.zeta = 1e3;
-  w.H = ilc::butterworth(2, 0.2);
-  w.delta_g = 0.5;
-  return w;
-}
-
-const ilc::TransferFunction kModel({0.0, 0.1}, {1.0, -0.9});
-
 void BM_DenseDesign(benchmark::State& state) {
   const Eigen::Index n = state.range(0);
-  for (auto _ : state) benchmark::DoNotOptimize(ilc::make_dense_lq(kModel, paper_weights(), n));
+  const bench::Design d = bench::paper();
+  for (auto _ : state) benchmark::DoNotOptimize(ilc::make_dense_lq(d.G, d.w, n));
   state.SetComplexityN(n);
 }
 BENCHMARK(BM_DenseDesign)->Arg(250)->Arg(1000)->Arg(4000)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 void BM_DenseStep(benchmark::State& state) {
   const Eigen::Index n = state.range(0);
-  const ilc::KalmanIlc ilc(ilc::make_dense_lq(kModel, paper_weights(), n), ilc::KalmanOptions{});
+  const bench::Design d = bench::paper();
+  const ilc::KalmanIlc ilc(ilc::make_dense_lq(d.G, d.w, n), ilc::KalmanOptions{});
   ilc::LearningState s = ilc.initial_state();
   const ilc::Vector y = ilc::Vector::Random(n);
-  for (auto _ : state) {
-    ilc::LearningState work = s;
-    benchmark::DoNotOptimize(ilc.step(work, y));
-  }
+  for (auto _ : state) benchmark::DoNotOptimize(ilc.step(s, y));  // the state keeps learning
 }
 BENCHMARK(BM_DenseStep)->Arg(250)->Arg(1000)->Arg(4000)->Unit(benchmark::kMillisecond);
 

@@ -13,6 +13,7 @@
 // that temporaries are reused instead of being page-faulted in again every trial. Before the step
 // became allocation-free (commit 30d0b54) this made the difference between 68 ms and 20 ms at
 // n = 1e6 on the VM of docs/structured-backend.md; now the two modes agree.
+#include "designs.hpp"
 #include "ilc/ilc.hpp"
 
 #include <malloc.h>
@@ -53,32 +54,9 @@ double wall_seconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
-struct Design {
-  ilc::TransferFunction G;
-  ilc::LqWeights w;
-};
+using bench::Design;
 
-Design make_design(const std::string& name) {
-  if (name == "heavy") {  // as in bench_structured.cpp: F of order 8
-    const double r1 = 0.99, r2 = 0.95;
-    const std::vector<double> p1{1.0, -2.0 * r1 * std::cos(0.2), r1 * r1};
-    const std::vector<double> p2{1.0, -2.0 * r2 * std::cos(0.7), r2 * r2};
-    std::vector<double> den(5, 0.0);
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) den[i + j] += p1[i] * p2[j];
-    Design d{ilc::TransferFunction({0.0, 0.02, 0.01, -0.005, 0.002}, den), {}};
-    d.w.zeta = 1e5;
-    d.w.H = ilc::butterworth(4, 0.1);
-    d.w.delta_g = 0.3;
-    return d;
-  }
-  // The paper's design (Section V-C): F of order 3.
-  Design d{ilc::TransferFunction({0.0, 0.1}, {1.0, -0.9}), {}};
-  d.w.zeta = 1e3;
-  d.w.H = ilc::butterworth(2, 0.2);
-  d.w.delta_g = 0.5;
-  return d;
-}
+Design make_design(const std::string& name) { return name == "heavy" ? bench::heavy() : bench::paper(); }
 
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());

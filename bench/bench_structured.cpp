@@ -4,7 +4,7 @@
 // Two designs: the paper's (G order 1, H 2nd-order Butterworth: F of order 3) and a heavy one
 // (G order 4 lightly damped, H 4th-order Butterworth: F of order 8). The dense backend is in
 // bench_dense.cpp.
-#include "ilc/ilc.hpp"
+#include "designs.hpp"
 
 #include <benchmark/benchmark.h>
 
@@ -12,33 +12,9 @@
 
 namespace {
 
-struct Design {
-  ilc::TransferFunction G;
-  ilc::LqWeights w;
-};
-
-Design paper() {
-  Design d{ilc::TransferFunction({0.0, 0.1}, {1.0, -0.9}), {}};
-  d.w.zeta = 1e3;
-  d.w.H = ilc::butterworth(2, 0.2);
-  d.w.delta_g = 0.5;
-  return d;
-}
-
-Design heavy() {
-  // Two lightly damped pole pairs (|p| = 0.99 and 0.95), b0 = 0.
-  const double r1 = 0.99, r2 = 0.95;
-  const std::vector<double> p1{1.0, -2.0 * r1 * std::cos(0.2), r1 * r1};
-  const std::vector<double> p2{1.0, -2.0 * r2 * std::cos(0.7), r2 * r2};
-  std::vector<double> den(5, 0.0);
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) den[i + j] += p1[i] * p2[j];
-  Design d{ilc::TransferFunction({0.0, 0.02, 0.01, -0.005, 0.002}, den), {}};
-  d.w.zeta = 1e5;
-  d.w.H = ilc::butterworth(4, 0.1);
-  d.w.delta_g = 0.3;
-  return d;
-}
+using bench::Design;
+using bench::heavy;
+using bench::paper;
 
 template <Design (*Make)()>
 void BM_StructuredDesign(benchmark::State& state) {
