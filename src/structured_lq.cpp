@@ -89,17 +89,27 @@ Polynomials padded(const std::vector<double>& num, const std::vector<double>& de
 //   anti-causal: the same recursion run from t = n-1 down to 0, which is G^T = J G J.
 // ---------------------------------------------------------------------------------------------
 
+/// The m + 1 state values of a direct-form-II-transposed filter, zero: on the stack for a fixed
+/// order M > 0, on the heap for the generic kernel (M = 0).
+template <int M>
+class FilterState {
+ public:
+  explicit FilterState(int m) {
+    if (M == 0) dynamic_.assign(static_cast<std::size_t>(m) + 1, 0.0);
+  }
+  double* data() { return M == 0 ? dynamic_.data() : fixed_.data(); }
+
+ private:
+  std::array<double, (M > 0 ? M : 1) + 1> fixed_{};
+  std::vector<double> dynamic_;
+};
+
 template <int M, bool Reverse>
 void filter_kernel(const Polynomials& p, const double* in, double* out, Eigen::Index n,
                    double scale) {
   const int m = M > 0 ? M : p.m;
-  std::array<double, (M > 0 ? M : 1) + 1> s_fixed{};
-  std::vector<double> s_dynamic;
-  double* s = s_fixed.data();
-  if (M == 0) {
-    s_dynamic.assign(m + 1, 0.0);
-    s = s_dynamic.data();
-  }
+  FilterState<M> state(m);
+  double* s = state.data();
   const double* b = p.b.data();
   const double* a = p.a.data();
   // s[i] holds s_{i+1}, i = 0 .. m-1; s[m] = 0.
@@ -116,13 +126,8 @@ void filter_kernel(const Polynomials& p, const double* in, double* out, Eigen::I
 template <int M>
 double filter_energy_kernel(const Polynomials& p, const double* x, Eigen::Index n) {
   const int m = M > 0 ? M : p.m;
-  std::array<double, (M > 0 ? M : 1) + 1> s_fixed{};
-  std::vector<double> s_dynamic;
-  double* s = s_fixed.data();
-  if (M == 0) {
-    s_dynamic.assign(m + 1, 0.0);
-    s = s_dynamic.data();
-  }
+  FilterState<M> state(m);
+  double* s = state.data();
   const double* b = p.b.data();
   const double* a = p.a.data();
   double energy = 0.0;

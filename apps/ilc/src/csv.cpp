@@ -47,6 +47,13 @@ unsigned worker_count(Eigen::Index n) {
   return std::clamp(std::thread::hardware_concurrency(), 1u, 8u);
 }
 
+// Narrows the field [a, b) to its number: blanks around it and a leading '+' dropped.
+void trim_number(const char*& a, const char*& b) {
+  while (a < b && is_blank(*a)) ++a;
+  while (b > a && is_blank(b[-1])) --b;
+  if (a < b && *a == '+') ++a;
+}
+
 // Parses one well-formed line of ncols numbers into dest at row; false on anything unusual.
 bool parse_line_fast(const char* f, const char* line_end, std::size_t ncols, const std::vector<double*>& dest,
                      Eigen::Index row) {
@@ -57,9 +64,7 @@ bool parse_line_fast(const char* f, const char* line_end, std::size_t ncols, con
     if ((fe == line_end) != (c + 1 == ncols)) return false;
     const char* a = f;
     const char* b = fe;
-    while (a < b && is_blank(*a)) ++a;
-    while (b > a && is_blank(b[-1])) --b;
-    if (a < b && *a == '+') ++a;
+    trim_number(a, b);
     double v = 0.0;
     auto res = std::from_chars(a, b, v);
     if (a == b || res.ec != std::errc() || res.ptr != b || !std::isfinite(v)) return false;
@@ -226,9 +231,7 @@ std::vector<Eigen::VectorXd> parse_signals(std::string_view text, const std::str
                          " fields, expected " + std::to_string(ncols) + " as in the header");
       const char* a = f;
       const char* b = fe;
-      while (a < b && is_blank(*a)) ++a;
-      while (b > a && is_blank(b[-1])) --b;
-      if (a < b && *a == '+') ++a;
+      trim_number(a, b);
       double v = 0.0;
       auto res = std::from_chars(a, b, v);
       if (a == b)
