@@ -1,8 +1,8 @@
 #include "ilc/algorithms.hpp"
 
-#include "ilc/design.hpp"
-
 #include <cmath>
+
+#include "ilc/design.hpp"
 
 namespace ilc {
 namespace {
@@ -22,14 +22,32 @@ void require_iteration(long k) {
 
 }  // namespace
 
+bool operator==(const LearningState& a, const LearningState& b) {
+  return a.iteration == b.iteration && a.p == b.p && same_values(a.u, b.u) &&
+         same_values(a.z_hat, b.z_hat) && same_values(a.P, b.P);
+}
+
+TrialReport LearningAlgorithm::step(LearningState& state, const Vector& z, const Vector* applied,
+                                    StepWorkspace& workspace) const {
+  validate(state);
+  const Eigen::Index n = samples();
+  require_signal(z, n, "measured signal");
+  if (applied) require_signal(*applied, n, "applied input");
+  return do_step(state, z, applied, workspace);
+}
+
+TrialReport LearningAlgorithm::step(LearningState& state, const Vector& z,
+                                    const Vector* applied) const {
+  StepWorkspace workspace;
+  return step(state, z, applied, workspace);
+}
+
 // ---------------------------------------------------------------------------------------------
 void KalmanOptions::validate() const {
-  require(std::isfinite(p0) && p0 > 0.0, "p0", p0, "a finite number > 0");
-  require(std::isfinite(r_n) && r_n > 0.0, "r_n", r_n, "a finite variance > 0");
-  require(std::isfinite(r_delta_d) && r_delta_d >= 0.0, "r_delta_d", r_delta_d,
-          "a finite variance >= 0");
-  if (rule == GainRule::fixed)
-    require(std::isfinite(kappa) && kappa > 0.0 && kappa <= 1.0, "kappa", kappa, "in (0, 1]");
+  require_positive(p0, "p0");
+  require_positive(r_n, "r_n", "variance");
+  require_non_negative(r_delta_d, "r_delta_d", "variance");
+  if (rule == GainRule::fixed) require_in(kappa, "kappa", open(0), closed(1));
 }
 
 KalmanIlc::KalmanIlc(LqOperatorPtr lq, KalmanOptions options)
@@ -40,9 +58,12 @@ KalmanIlc::KalmanIlc(LqOperatorPtr lq, KalmanOptions options)
 
 std::string_view KalmanIlc::name() const {
   switch (options_.rule) {
-    case GainRule::adaptive: return "adaptive";
-    case GainRule::fixed: return "fixed_gain";
-    case GainRule::kalman: return "kalman";
+    case GainRule::adaptive:
+      return "adaptive";
+    case GainRule::fixed:
+      return "fixed_gain";
+    case GainRule::kalman:
+      return "kalman";
   }
   return "kalman";
 }
@@ -62,46 +83,43 @@ void KalmanIlc::validate(const LearningState& s) const {
   require_iteration(s.iteration);
   require_state_signal(s.u, samples(), "u");
   require_state_signal(s.z_hat, samples(), "z_hat");
-  require(std::isfinite(s.p) && s.p > 0.0, "learning state p", s.p, "a finite number > 0");
-  if (s.P.size() != 0) throw InvalidArgument("learning state P must be empty for " + std::string(name()));
+  require_positive(s.p, "learning state p");
+  if (s.P.size() != 0)
+    throw InvalidArgument("learning state P must be empty for " + std::string(name()));
 }
 
-TrialReport KalmanIlc::step(LearningState& state, const Vector& measured,
-                            const Vector* applied) const {
-  validate(state);
+TrialReport KalmanIlc::do_step(LearningState& state, const Vector& z, const Vector* applied,
+                               StepWorkspace& ws) const {
   const Eigen::Index n = samples();
-  require_signal(measured, n, "measured signal");
-  if (applied) require_signal(*applied, n, "applied input");
   const KalmanOptions& o = options_;
 
   TrialReport report;
   report.iteration = state.iteration;
-  norms(measured, report);
+  norms(z, report);
 
   const double kappa = o.rule == GainRule::fixed ? o.kappa : kappa_of(state.p, o.r_n);
   // (5) with (12): (I + G M)(z_hat_{k+1} - z_hat_k) = kappa (y_k - z_hat_k) - G (u_k^a - u_k),
   // which is (13) when the applied input is the computed one. All vectors live in the
   // workspace, so a repeated step allocates nothing; the state is touched only at the end.
-  StepWorkspace& ws = state.workspace;
-  Vector& innovation = ws.a;
-  Vector& z_next = ws.c;
-  Vector& u_next = ws.d;
-  innovation = kappa * (measured - state.z_hat);
+  Vector& innovation = ws.innovation;
+  Vector& z_next = ws.z_hat_next;
+  Vector& u_next = ws.u_next;
+  innovation = kappa * (z - state.z_hat);
   if (applied) {
-    ws.b = *applied - state.u;
-    lq_->apply_G(ws.b, z_next);
-    innovation -= z_next;
+    ws.input_delta = *applied - state.u;
+    lq_->apply_G(ws.input_delta, ws.correction);  // G (u_k^a - u_k), correction as scratch
+    innovation -= ws.correction;
   }
-  lq_->solve_S(innovation, ws.b);
-  z_next = state.z_hat + ws.b;
+  lq_->solve_S(innovation, ws.correction);
+  z_next = state.z_hat + ws.correction;
   lq_->control(z_next, u_next);
 
   double p_new = state.p;
   if (o.rule != GainRule::fixed) {
     double r_delta = o.r_delta_d;
     if (o.rule == GainRule::adaptive) {
-      ws.b = u_next - (applied ? *applied : state.u);
-      r_delta += lq_->model_error_energy(ws.b) / static_cast<double>(n - 1);
+      ws.du = u_next - (applied ? *applied : state.u);
+      r_delta += lq_->model_error_energy(ws.du) / static_cast<double>(n - 1);
     }
     p_new = p_next(state.p, o.r_n, r_delta);
     report.p = state.p;
@@ -119,7 +137,10 @@ TrialReport KalmanIlc::step(LearningState& state, const Vector& measured,
 
 // ---------------------------------------------------------------------------------------------
 FullCovarianceIlc::FullCovarianceIlc(LqOperatorPtr lq, Matrix P0, Matrix R_n, Matrix R_delta_d)
-    : lq_(std::move(lq)), P0_(std::move(P0)), R_n_(std::move(R_n)), R_delta_d_(std::move(R_delta_d)) {
+    : lq_(std::move(lq)),
+      P0_(std::move(P0)),
+      R_n_(std::move(R_n)),
+      R_delta_d_(std::move(R_delta_d)) {
   if (!lq_) throw InvalidArgument("FullCovarianceIlc needs an LQ design, got none");
   const Eigen::Index n = lq_->samples();
   require_matrix(P0_, n, n, "P0");
@@ -152,16 +173,13 @@ void FullCovarianceIlc::validate(const LearningState& s) const {
   require_matrix(s.P, samples(), samples(), "learning state P");
 }
 
-TrialReport FullCovarianceIlc::step(LearningState& state, const Vector& measured,
-                                    const Vector* applied) const {
-  validate(state);
+TrialReport FullCovarianceIlc::do_step(LearningState& state, const Vector& z, const Vector* applied,
+                                       StepWorkspace&) const {
   const Eigen::Index n = samples();
-  require_signal(measured, n, "measured signal");
-  if (applied) require_signal(*applied, n, "applied input");
 
   TrialReport report;
   report.iteration = state.iteration;
-  norms(measured, report);
+  norms(z, report);
 
   const Matrix& P = state.P;
   // (6b): K = P (P + R_n)^-1 = ((P + R_n)^-1 P)^T for symmetric P, R_n.
@@ -173,7 +191,7 @@ TrialReport FullCovarianceIlc::step(LearningState& state, const Vector& measured
   Matrix P_next = K * R_n_ + R_delta_d_;
   P_next = 0.5 * (P_next + P_next.transpose()).eval();
 
-  Vector innovation = K * (measured - state.z_hat);
+  Vector innovation = K * (z - state.z_hat);
   if (applied) innovation -= lq_->apply_G(*applied - state.u);
   Vector z_next = state.z_hat + lq_->solve_S(innovation);
   Vector u_next = lq_->control(z_next);
@@ -214,17 +232,14 @@ void TraditionalIlc::validate(const LearningState& s) const {
     throw InvalidArgument("learning state of the traditional ILC holds only u");
 }
 
-TrialReport TraditionalIlc::step(LearningState& state, const Vector& measured,
-                                 const Vector* applied) const {
-  validate(state);
-  require_signal(measured, samples(), "measured signal");
-  if (applied) require_signal(*applied, samples(), "applied input");
+TrialReport TraditionalIlc::do_step(LearningState& state, const Vector& z, const Vector* applied,
+                                    StepWorkspace&) const {
   TrialReport report;
   report.iteration = state.iteration;
-  norms(measured, report);
+  norms(z, report);
   // (14) with e_k = -y_k.
   const Vector& u = applied ? *applied : state.u;
-  Vector u_next = Q_->apply(u - L_->apply(measured));
+  Vector u_next = Q_->apply(u - L_->apply(z));
   state.u.swap(u_next);
   ++state.iteration;
   return report;

@@ -1,24 +1,69 @@
 #include "ilc/lq.hpp"
 
-#include "ilc/lifted.hpp"
-
+#include <cassert>
 #include <cmath>
 
+#include "ilc/lifted.hpp"
+
 namespace ilc {
+
+void LqOperator::apply_G(const Vector& x, Vector& out) const {
+  assert(&x != &out);
+  require_size(x, samples(), "apply_G: x");
+  do_apply_G(x, out);
+  assert(out.size() == samples());
+}
+
+void LqOperator::control(const Vector& z_hat, Vector& out) const {
+  assert(&z_hat != &out);
+  require_size(z_hat, samples(), "control: z_hat");
+  do_control(z_hat, out);
+  assert(out.size() == samples());
+}
+
+void LqOperator::solve_S(const Vector& v, Vector& out) const {
+  assert(&v != &out);
+  require_size(v, samples(), "solve_S: v");
+  do_solve_S(v, out);
+  assert(out.size() == samples());
+}
+
+double LqOperator::model_error_energy(const Vector& du) const {
+  require_size(du, samples(), "model_error_energy: du");
+  return do_model_error_energy(du);
+}
+
+Vector LqOperator::apply_G(const Vector& x) const {
+  Vector out;
+  apply_G(x, out);
+  return out;
+}
+
+Vector LqOperator::control(const Vector& z_hat) const {
+  Vector out;
+  control(z_hat, out);
+  return out;
+}
+
+Vector LqOperator::solve_S(const Vector& v) const {
+  Vector out;
+  solve_S(v, out);
+  return out;
+}
 
 void LqWeights::validate(Eigen::Index n) const {
   require(n >= 2, "samples n", static_cast<double>(n), "at least 2");
   if (W_z) {
     require_matrix(*W_z, n, n, "W_z");
   } else {
-    require(std::isfinite(zeta) && zeta > 0.0, "zeta", zeta, "a finite number > 0");
+    require_positive(zeta, "zeta");
   }
   if (W_u_inv) require_matrix(*W_u_inv, n, n, "W_u^-1");
   if (W_u_inv && H) throw InvalidArgument("W_u^-1 is given both as a matrix and as a filter H");
   if (Delta_G) {
     require_matrix(*Delta_G, n, n, "Delta_G");
   } else {
-    require(std::isfinite(delta_g) && delta_g >= 0.0, "delta_g", delta_g, "a finite number >= 0");
+    require_non_negative(delta_g, "delta_g");
   }
 }
 
@@ -69,8 +114,8 @@ class DenseLq final : public LqOperator {
 
   Eigen::Index samples() const override { return G_.rows(); }
   Backend backend() const override { return Backend::dense; }
-  void apply_G(const Vector& x, Vector& out) const override { out.noalias() = G_ * x; }
-  void control(const Vector& z_hat, Vector& out) const override {
+  void do_apply_G(const Vector& x, Vector& out) const override { out.noalias() = G_ * x; }
+  void do_control(const Vector& z_hat, Vector& out) const override {
     if (M_.size()) {
       out.noalias() = -(M_ * z_hat);
       return;
@@ -79,7 +124,7 @@ class DenseLq final : public LqOperator {
     if (H_.size()) H_.triangularView<Eigen::Lower>().applyThisOnTheLeft(out);
     out *= -zeta_;
   }
-  void solve_S(const Vector& v, Vector& out) const override {
+  void do_solve_S(const Vector& v, Vector& out) const override {
     if (M_.size()) {
       out = S_lu_.solve(v);
     } else {
@@ -87,7 +132,7 @@ class DenseLq final : public LqOperator {
       S_llt_.solveInPlace(out);
     }
   }
-  double model_error_energy(const Vector& du) const override {
+  double do_model_error_energy(const Vector& du) const override {
     return GD_.size() ? (GD_ * du).squaredNorm() : delta_g_ * delta_g_ * (G_ * du).squaredNorm();
   }
 

@@ -23,13 +23,14 @@
 // depends only on the design and is run once, in the constructor, in quadruple precision (see
 // RiccatiReal). (K_t, Sigma_t) are stored until they are stationary (see kBlock), then one
 // constant pair.
-#include "ilc/lq.hpp"
-
 #include <algorithm>
 #include <array>
+#include <cassert>
 #include <cmath>
 #include <string>
 #include <vector>
+
+#include "ilc/lq.hpp"
 
 namespace ilc {
 namespace {
@@ -398,16 +399,16 @@ class StructuredLq final : public LqOperator {
   Eigen::Index samples() const override { return n_; }
   Backend backend() const override { return Backend::structured; }
 
-  // Inputs are checked for their length (the kernels work on raw arrays); like the dense
-  // backend, values are not scanned (the algorithms validate their signals once per step).
-  void apply_G(const Vector& x, Vector& y) const override {
-    require_length(x, "apply_G: x");
+  // LqOperator has checked the lengths (the kernels work on raw arrays); values are not
+  // scanned (the algorithms validate their signals once per step).
+  void do_apply_G(const Vector& x, Vector& y) const override {
+    assert(x.size() == n_);
     y.resize(n_);
     filter(g_, x.data(), y.data(), n_, false);
   }
 
-  void control(const Vector& z_hat, Vector& u) const override {  // -zeta H H^T G^T z
-    require_length(z_hat, "control: z_hat");
+  void do_control(const Vector& z_hat, Vector& u) const override {  // -zeta H H^T G^T z
+    assert(z_hat.size() == n_);
     u.resize(n_);
     if (has_h_) {
       filter(g_, z_hat.data(), u.data(), n_, true);
@@ -418,8 +419,8 @@ class StructuredLq final : public LqOperator {
     }
   }
 
-  void solve_S(const Vector& v, Vector& y) const override {
-    require_length(v, "solve_S: v");
+  void do_solve_S(const Vector& v, Vector& y) const override {
+    assert(v.size() == n_);
     y.resize(n_);
     if (fac_.m == 0) {
       y = fac_.inv_sigma_inf * v;
@@ -428,20 +429,13 @@ class StructuredLq final : public LqOperator {
     }
   }
 
-  double model_error_energy(const Vector& du) const override {
-    require_length(du, "model_error_energy: du");
+  double do_model_error_energy(const Vector& du) const override {
+    assert(du.size() == n_);
     if (delta_g_ == 0.0) return 0.0;
     return delta_g_ * delta_g_ * filter_energy(g_, du.data(), n_);
   }
 
  private:
-  void require_length(const Vector& x, const char* what) const {
-    if (x.size() != n_) {
-      throw InvalidArgument(std::string(what) + " has " + std::to_string(x.size()) +
-                            " samples, expected " + std::to_string(n_));
-    }
-  }
-
   static Polynomials series(const Polynomials& g, const Polynomials& h) {
     return padded(convolve(g.b, h.b), convolve(g.a, h.a));
   }

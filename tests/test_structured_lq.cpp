@@ -1,10 +1,10 @@
 // The structured (O(n)) LQ backend against the dense lifted reference and against an
 // independent extended-precision solve (docs/structured-backend.md).
-#include "testing.hpp"
-
 #include <cmath>
 #include <cstdio>
 #include <string>
+
+#include "testing.hpp"
 
 namespace ilc {
 namespace {
@@ -371,6 +371,28 @@ TEST(StructuredLq, RejectsExplicitMatricesAndBadSizes) {
   const auto lq = make_structured_lq(G, LqWeights{}, n);
   EXPECT_THROW(lq->solve_S(Vector::Zero(n + 1)), InvalidArgument);
   EXPECT_THROW(lq->control(Vector::Zero(n - 1)), InvalidArgument);
+}
+
+// Sizes are checked once, at the LqOperator boundary, the same way for both backends (the
+// dense backend used to read out of bounds on a short vector).
+TEST(LqOperatorBoundary, BothBackendsRejectWrongLengthsWithTheSameMessage) {
+  const Eigen::Index n = 10;
+  for (const Backend b : {Backend::dense, Backend::structured}) {
+    const auto lq = make_lq(ilc::testing::paper_model(), ilc::testing::paper_weights(), n, b);
+    Vector out;
+    EXPECT_EQ(ilc::testing::error_message([&] { lq->apply_G(Vector::Zero(n - 1), out); }),
+              "apply_G: x has 9 samples, expected 10");
+    EXPECT_EQ(ilc::testing::error_message([&] { lq->control(Vector::Zero(n + 1)); }),
+              "control: z_hat has 11 samples, expected 10");
+    EXPECT_EQ(ilc::testing::error_message([&] { lq->solve_S(Vector::Zero(0)); }),
+              "solve_S: v has 0 samples, expected 10");
+    EXPECT_EQ(ilc::testing::error_message([&] { lq->model_error_energy(Vector::Zero(3)); }),
+              "model_error_energy: du has 3 samples, expected 10");
+    // out of another size is resized, not rejected.
+    out = Vector::Zero(2);
+    lq->apply_G(Vector::Ones(n), out);
+    EXPECT_EQ(out.size(), n);
+  }
 }
 
 }  // namespace

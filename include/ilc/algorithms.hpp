@@ -5,36 +5,41 @@
 // no reference, Fig. 1); e = r - y = -z; u_0 = 0 and z_hat_0 = 0.
 #pragma once
 
-#include "ilc/lq.hpp"
-#include "ilc/operators.hpp"
-
 #include <optional>
 #include <string_view>
 
+#include "ilc/lq.hpp"
+#include "ilc/operators.hpp"
+
 namespace ilc {
 
-/// Memory that one step lends to the next, so that repeated steps on long trials allocate
-/// nothing (at n = 10^6, touching fresh memory costs more than the arithmetic). It is not part
-/// of the learning state's value: copies start empty, and a saved state need not include it.
-struct StepWorkspace {
-  StepWorkspace() = default;
-  StepWorkspace(const StepWorkspace&) {}
-  StepWorkspace& operator=(const StepWorkspace&) { return *this; }
-  StepWorkspace(StepWorkspace&&) noexcept = default;
-  StepWorkspace& operator=(StepWorkspace&&) noexcept = default;
-  ~StepWorkspace() = default;
-  Vector a, b, c, d;
-};
-
-/// The learning state before trial k: everything a step needs besides the design. It can be
-/// saved and restored exactly (all members but the workspace are plain numbers).
+/// The learning state before trial k: everything a step needs besides the design. A value:
+/// copies are independent, `==` compares every member exactly, and state_io.hpp flattens it to
+/// named fields and back bit for bit.
 struct LearningState {
   long iteration = 0;  ///< k
   Vector u;            ///< u_k, the input for trial k as the algorithm computed it
   Vector z_hat;        ///< z_hat_k (Kalman-filter algorithms; empty otherwise)
   double p = 0.0;      ///< p_k (scalar Kalman recursions)
-  Matrix P;            ///< P_k (full-covariance filter only)
-  StepWorkspace workspace;  ///< reused memory, not part of the value
+  Matrix P;            ///< P_k (full-covariance filter only; empty otherwise)
+
+  /// Exact: same k, same p (==) and every vector/matrix of the same shape with equal entries.
+  friend bool operator==(const LearningState& a, const LearningState& b);
+  friend bool operator!=(const LearningState& a, const LearningState& b) { return !(a == b); }
+};
+
+/// Memory that a step lends to the next, so that repeated steps on long trials allocate
+/// nothing (at n = 10^6, touching fresh memory costs more than the arithmetic). Kept apart from
+/// the state, as pinocchio keeps Data apart from Model: the state is a value, the workspace only
+/// scratch. Its contents on entry do not matter; one workspace serves any algorithm and any n,
+/// but not two steps running at the same time.
+struct StepWorkspace {
+  Vector innovation;   ///< kappa_k (y_k - z_hat_k) - G (u_k^applied - u_k), right side of (13)
+  Vector input_delta;  ///< u_k^applied - u_k
+  Vector correction;   ///< S^-1 innovation = z_hat_{k+1} - z_hat_k
+  Vector z_hat_next;   ///< z_hat_{k+1}; holds z_hat_k after the step (swapped in)
+  Vector u_next;       ///< u_{k+1}; holds u_k after the step (swapped in)
+  Vector du;           ///< u_{k+1} - u_k^applied, for r_Delta,k
 };
 
 /// What one between-trial step used and produced.
@@ -43,26 +48,50 @@ struct TrialReport {
   std::optional<double> kappa;    ///< kappa_k used (tr(K_k)/n for the full-covariance filter)
   std::optional<double> p;        ///< p_k used (tr(P_k)/n for the full-covariance filter)
   std::optional<double> r_delta;  ///< r_Delta,k produced
-  double norm_inf = 0.0;          ///< |z_k|_inf of the measured signal
+  double norm_inf = 0.0;          ///< |z_k|_inf of the error signal
   double norm_2 = 0.0;            ///< |z_k|_2 (Euclidean, not scaled by n)
 };
 
 /// The between-trial contract every algorithm meets.
+///
+/// | symbol      | size | meaning                                                     |
+/// |-------------|------|-------------------------------------------------------------|
+/// | z           | n    | the error of trial k, z_k = y_k - r (y_k itself without r)  |
+/// | applied     | n    | u_k^applied, the input actually applied in trial k           |
+/// | state.u     | n    | u_k before, u_{k+1} after the step                           |
+///
+/// The measured output y and the reference r never reach an algorithm: AxisLearner
+/// (ilc/axis.hpp) forms z = y - r and decides what was applied.
 class LearningAlgorithm {
  public:
   virtual ~LearningAlgorithm() = default;
   virtual std::string_view name() const = 0;
+  /// n, the trial length.
   virtual Eigen::Index samples() const = 0;
   /// k = 0, u_0 = 0, z_hat_0 = 0, p_0 from the design.
   virtual LearningState initial_state() const = 0;
-  /// Checks that a restored state fits this design; throws InvalidArgument otherwise.
+  /// Checks that a restored state fits this design.
+  /// @throws InvalidArgument naming the member (wrong length, non-finite entry, k < 0,
+  ///         p <= 0, a member this algorithm does not use being non-empty).
   virtual void validate(const LearningState& state) const = 0;
-  /// Given y_k measured in trial k, moves `state` to trial k+1 (state.u becomes u_{k+1}).
-  /// `applied` is the input actually applied in trial k when it differs from state.u (clipped,
-  /// edited by the user); the estimator then uses it in (5). Strong guarantee: on an exception
-  /// (wrong length, NaN, ...) the state is unchanged.
-  virtual TrialReport step(LearningState& state, const Vector& measured,
-                           const Vector* applied = nullptr) const = 0;
+
+  /// Given the error z_k = y_k - r of trial k, moves `state` to trial k+1 (state.u becomes
+  /// u_{k+1}). `applied` is the input actually applied in trial k when it differs from state.u
+  /// (clipped, edited by the user); the estimator then uses it in (5); nullptr means state.u.
+  /// `workspace` is scratch memory reused across steps. Strong guarantee: on an exception the
+  /// state is unchanged.
+  /// @throws InvalidArgument when validate(state) fails, when z or *applied does not have n
+  ///         samples or holds a non-finite sample.
+  TrialReport step(LearningState& state, const Vector& z, const Vector* applied,
+                   StepWorkspace& workspace) const;
+  /// The same with a workspace of its own (allocates on every call).
+  /// @throws InvalidArgument as above.
+  TrialReport step(LearningState& state, const Vector& z, const Vector* applied = nullptr) const;
+
+ private:
+  /// The step proper: state validated, z and *applied of length n and finite.
+  virtual TrialReport do_step(LearningState& state, const Vector& z, const Vector* applied,
+                              StepWorkspace& workspace) const = 0;
 };
 
 /// How kappa_k is chosen in the scalar Kalman-filter ILC.
@@ -96,12 +125,12 @@ class KalmanIlc final : public LearningAlgorithm {
   Eigen::Index samples() const override;
   LearningState initial_state() const override;
   void validate(const LearningState& state) const override;
-  TrialReport step(LearningState& state, const Vector& measured,
-                   const Vector* applied = nullptr) const override;
   const KalmanOptions& options() const { return options_; }
   const LqOperator& lq() const { return *lq_; }
 
  private:
+  TrialReport do_step(LearningState& state, const Vector& z, const Vector* applied,
+                      StepWorkspace& workspace) const override;
   LqOperatorPtr lq_;
   KalmanOptions options_;
 };
@@ -116,10 +145,10 @@ class FullCovarianceIlc final : public LearningAlgorithm {
   Eigen::Index samples() const override;
   LearningState initial_state() const override;
   void validate(const LearningState& state) const override;
-  TrialReport step(LearningState& state, const Vector& measured,
-                   const Vector* applied = nullptr) const override;
 
  private:
+  TrialReport do_step(LearningState& state, const Vector& z, const Vector* applied,
+                      StepWorkspace& workspace) const override;
   LqOperatorPtr lq_;
   Matrix P0_, R_n_, R_delta_d_;
 };
@@ -132,10 +161,10 @@ class TraditionalIlc final : public LearningAlgorithm {
   Eigen::Index samples() const override;
   LearningState initial_state() const override;
   void validate(const LearningState& state) const override;
-  TrialReport step(LearningState& state, const Vector& measured,
-                   const Vector* applied = nullptr) const override;
 
  private:
+  TrialReport do_step(LearningState& state, const Vector& z, const Vector* applied,
+                      StepWorkspace& workspace) const override;
   SignalOperatorPtr Q_, L_;
 };
 
