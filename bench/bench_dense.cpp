@@ -17,7 +17,7 @@ BENCHMARK(BM_DenseDesign)->Arg(250)->Arg(1000)->Arg(4000)->Unit(benchmark::kMill
 void BM_DenseStep(benchmark::State& state) {
   const Eigen::Index n = state.range(0);
   const bench::Design d = bench::paper();
-  const ilc::KalmanIlc ilc(ilc::make_dense_lq(d.G, d.w, n), ilc::KalmanOptions{});
+  const ilc::KalmanIlc ilc(ilc::make_dense_lq(d.G, d.w, n), ilc::paper::kalman_options());
   ilc::LearningState s = ilc.initial_state();
   const ilc::Vector y = ilc::Vector::Random(n);
   for (auto _ : state) benchmark::DoNotOptimize(ilc.step(s, y));  // the state keeps learning

@@ -86,7 +86,7 @@ int main(int argc, char** argv) {
       backend == "dense" ? ilc::make_dense_lq(d.G, d.w, n) : ilc::make_structured_lq(d.G, d.w, n);
   const double design_cpu = thread_cpu_seconds() - c0, design_wall = wall_seconds() - w0;
 
-  const ilc::KalmanIlc ilc(lq, ilc::KalmanOptions{});
+  const ilc::KalmanIlc ilc(lq, ilc::paper::kalman_options());
   ilc::LearningState state = ilc.initial_state();
   ilc::Vector y(n);
   for (Eigen::Index t = 0; t < n; ++t) y[t] = std::sin(0.001 * static_cast<double>(t)) + 0.1;

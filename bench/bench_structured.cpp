@@ -28,7 +28,7 @@ template <Design (*Make)()>
 void BM_StructuredStep(benchmark::State& state) {
   const Eigen::Index n = state.range(0);
   const Design d = Make();
-  const ilc::KalmanIlc ilc(ilc::make_structured_lq(d.G, d.w, n), ilc::KalmanOptions{});
+  const ilc::KalmanIlc ilc(ilc::make_structured_lq(d.G, d.w, n), ilc::paper::kalman_options());
   ilc::LearningState s = ilc.initial_state();
   const ilc::Vector y = ilc::Vector::Random(n);
   for (auto _ : state) benchmark::DoNotOptimize(ilc.step(s, y));  // the state keeps learning

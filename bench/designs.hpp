@@ -1,10 +1,10 @@
 // The designs the benchmarks measure.
 #pragma once
 
-#include "ilc/ilc.hpp"
-
 #include <cmath>
 #include <vector>
+
+#include "ilc/ilc.hpp"
 
 namespace bench {
 
@@ -15,13 +15,7 @@ struct Design {
 
 /// The paper's design (Section V-C): G = 0.1 q^-1 / (1 - 0.9 q^-1), zeta = 1e3, H a 2nd-order
 /// Butterworth at 0.2, delta_g = 0.5; F = G H of order 3.
-inline Design paper() {
-  Design d{ilc::TransferFunction({0.0, 0.1}, {1.0, -0.9}), {}};
-  d.w.zeta = 1e3;
-  d.w.H = ilc::butterworth(2, 0.2);
-  d.w.delta_g = 0.5;
-  return d;
-}
+inline Design paper() { return Design{ilc::paper::motor_model(1), ilc::paper::lq_weights()}; }
 
 /// A heavy design: G of order 4 with two lightly damped pole pairs (|p| = 0.99 and 0.95),
 /// b0 = 0, zeta = 1e5, H a 4th-order Butterworth at 0.1; F of order 8.

@@ -60,7 +60,7 @@ int main(int argc, char** argv) {
   const Eigen::Index n = static_cast<Eigen::Index>(columns[0].size());
   const Vector r = reference(n);
   std::mt19937_64 rng(seed);
-  std::normal_distribution<double> noise(0.0, std::sqrt(5e-5));
+  std::normal_distribution<double> noise(0.0, std::sqrt(ilc::paper::r_n));  // Section V-C
   std::vector<Vector> y;
   for (const auto& c : columns) {
     const Vector u = Eigen::Map<const Vector>(c.data(), n);

@@ -1,11 +1,11 @@
 // The simulated machine shared by examples 1 and 2.
 #pragma once
 
-#include "ilc/ilc.hpp"
-
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+
+#include "ilc/ilc.hpp"
 
 namespace example {
 
@@ -15,8 +15,7 @@ namespace example {
 inline ilc::TransferFunction true_plant() {
   const double rho = 0.8, theta = 0.3 * std::numbers::pi;
   const double a1 = -2.0 * rho * std::cos(theta), a2 = rho * rho;
-  return ilc::TransferFunction({0.0, 0.1}, {1.0, -0.9})
-      .series(ilc::TransferFunction({1.0 + a1 + a2}, {1.0, a1, a2}));
+  return ilc::paper::motor_model(1).series(ilc::TransferFunction({1.0 + a1 + a2}, {1.0, a1, a2}));
 }
 
 /// A smooth move of 1 rad and back (raised cosine over 80 % of the trial, then rest).

@@ -8,8 +8,7 @@ namespace ilc {
 
 TransferFunction butterworth(int order, double cutoff) {
   require(order >= 1 && order <= 8, "Butterworth order", order, "an integer in 1..8");
-  require(std::isfinite(cutoff) && cutoff > 0.0 && cutoff < 1.0, "Butterworth cutoff", cutoff,
-          "in (0, 1) as a fraction of Nyquist");
+  require_in(cutoff, "Butterworth cutoff", open(0), open(1), "as a fraction of Nyquist");
   using C = std::complex<double>;
   // Pre-warped analogue cutoff for the bilinear map s = (1 - q^-1) / (1 + q^-1).
   const double omega = std::tan(std::numbers::pi * cutoff / 2.0);

@@ -1,18 +1,17 @@
 #include "ilc/design.hpp"
 
-#include "ilc/types.hpp"
-
 #include <array>
 #include <cmath>
 #include <limits>
+
+#include "ilc/types.hpp"
 
 namespace ilc {
 namespace {
 
 void check_variances(double r_n, double r_delta_d) {
-  require(std::isfinite(r_n) && r_n > 0.0, "r_n", r_n, "a finite variance > 0");
-  require(std::isfinite(r_delta_d) && r_delta_d >= 0.0, "r_delta_d", r_delta_d,
-          "a finite variance >= 0");
+  require_positive(r_n, "r_n", "variance");
+  require_non_negative(r_delta_d, "r_delta_d", "variance");
 }
 
 using Mat2 = std::array<double, 4>;  // row major [a b; c d]
@@ -49,15 +48,14 @@ double kappa_infinity(double r_n, double r_delta_d) {
 }
 
 double r_delta_d_for_kappa(double r_n, double kappa_inf) {
-  require(std::isfinite(r_n) && r_n > 0.0, "r_n", r_n, "a finite variance > 0");
-  require(std::isfinite(kappa_inf) && kappa_inf >= 0.0 && kappa_inf < 1.0, "kappa_inf", kappa_inf,
-          "in [0, 1)");
+  require_positive(r_n, "r_n", "variance");
+  require_in(kappa_inf, "kappa_inf", closed(0), open(1));
   return r_n * kappa_inf * kappa_inf / (1.0 - kappa_inf);
 }
 
 double p_after(long k, double p0, double r_n, double r_delta_d) {
   check_variances(r_n, r_delta_d);
-  require(std::isfinite(p0) && p0 > 0.0, "p0", p0, "a finite number > 0");
+  require_positive(p0, "p0");
   require(k >= 0, "iteration k", static_cast<double>(k), ">= 0");
   // p_{k+1} = ((r_n + r_d) p_k + r_d r_n) / (p_k + r_n): the Moebius map of [r_n + r_d, r_d r_n;
   // 1, r_n]. Its k-th iterate is the map of the k-th matrix power, taken by repeated squaring.
@@ -71,7 +69,7 @@ double p_after(long k, double p0, double r_n, double r_delta_d) {
 }
 
 long iterations_until_kappa_below(double level, double p0, double r_n, double r_delta_d) {
-  require(std::isfinite(level) && level > 0.0 && level < 1.0, "kappa level", level, "in (0, 1)");
+  require_in(level, "kappa level", open(0), open(1));
   const auto below = [&](long k) { return kappa_of(p_after(k, p0, r_n, r_delta_d), r_n) < level; };
   if (below(0)) return 0;
   // kappa_k is monotone in k and tends to kappa_inf: it falls below the level only when the

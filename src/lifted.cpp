@@ -9,13 +9,13 @@ Matrix lower_toeplitz(const Vector& first_column) {
   return m;
 }
 
-Matrix zero_phase(const TransferFunction& h, Eigen::Index n) {
+Matrix zero_phase_matrix(const TransferFunction& h, Eigen::Index n) {
   const Matrix H = h.lifted(n);
   return H * H.transpose();
 }
 
-Matrix shift_gain(double gain, int shift, Eigen::Index n) {
-  require(std::isfinite(gain), "L gain", gain, "a finite number");
+Matrix shifted_matrix(double gain, int shift, Eigen::Index n) {
+  require_finite(gain, "L gain");
   Matrix L = Matrix::Zero(n, n);
   for (Eigen::Index t = 0; t < n; ++t) {
     const Eigen::Index j = t + shift;

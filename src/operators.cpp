@@ -1,8 +1,8 @@
 #include "ilc/operators.hpp"
 
-#include "ilc/lifted.hpp"
-
 #include <cmath>
+
+#include "ilc/lifted.hpp"
 
 namespace ilc {
 namespace {
@@ -45,7 +45,7 @@ class ZeroPhaseFilter final : public SignalOperator {
   Eigen::Index samples() const override { return n_; }
   // H H^T x: the time-reversed pass first (H^T), then the causal pass (H).
   Vector apply(const Vector& x) const override { return h_.filter(h_.filter_adjoint(x)); }
-  Matrix matrix() const override { return zero_phase(h_, n_); }
+  Matrix matrix() const override { return zero_phase_matrix(h_, n_); }
 
  private:
   TransferFunction h_;
@@ -57,7 +57,7 @@ class ShiftedFilter final : public SignalOperator {
   ShiftedFilter(double gain, int shift, TransferFunction f, Eigen::Index n)
       : gain_(gain), shift_(shift), f_(std::move(f)), n_(n) {
     require_samples(n);
-    require(std::isfinite(gain), "L gain", gain, "a finite number");
+    require_finite(gain, "L gain");
   }
   Eigen::Index samples() const override { return n_; }
   // (L e)(t) = gain * (f e)(t + shift), zero where t + shift is outside the trial.
@@ -70,7 +70,7 @@ class ShiftedFilter final : public SignalOperator {
     }
     return out;
   }
-  Matrix matrix() const override { return shift_gain(gain_, shift_, n_) * f_.lifted(n_); }
+  Matrix matrix() const override { return shifted_matrix(gain_, shift_, n_) * f_.lifted(n_); }
 
  private:
   double gain_;
@@ -81,7 +81,9 @@ class ShiftedFilter final : public SignalOperator {
 
 }  // namespace
 
-SignalOperatorPtr matrix_operator(Matrix m) { return std::make_shared<MatrixOperator>(std::move(m)); }
+SignalOperatorPtr matrix_operator(Matrix m) {
+  return std::make_shared<MatrixOperator>(std::move(m));
+}
 
 SignalOperatorPtr causal_filter(TransferFunction f, Eigen::Index n) {
   return std::make_shared<CausalFilter>(std::move(f), n);

@@ -8,9 +8,8 @@ std::vector<TrialRecord> simulate(const LearningAlgorithm& algorithm, const Tran
                                   const SimulationOptions& o) {
   const Eigen::Index n = algorithm.samples();
   require(o.trials >= 0, "trials", o.trials, ">= 0");
-  require(std::isfinite(o.r_n) && o.r_n >= 0.0, "true r_n", o.r_n, "a finite variance >= 0");
-  require(std::isfinite(o.r_delta_d) && o.r_delta_d >= 0.0, "true r_delta_d", o.r_delta_d,
-          "a finite variance >= 0");
+  require_non_negative(o.r_n, "true r_n", "variance");
+  require_non_negative(o.r_delta_d, "true r_delta_d", "variance");
   Vector d = o.disturbance.size() ? o.disturbance : Vector::Zero(n);
   require_signal(d, n, "disturbance");
   const bool tracking = o.reference.size() != 0;

@@ -30,10 +30,19 @@
 #include <string>
 #include <vector>
 
+#include "filter_kernels.hpp"
 #include "ilc/lq.hpp"
 
 namespace ilc {
 namespace {
+
+using detail::convolve;
+using detail::dispatch;
+using detail::filter;
+using detail::filter_energy;
+using detail::kMaxFixedOrder;
+using detail::padded;
+using detail::Polynomials;
 
 /// The Riccati recursion runs in quadruple precision where the compiler has it (__float128:
 /// GCC and Clang on x86-64, software arithmetic), else in long double. In companion coordinates
@@ -54,143 +63,6 @@ typedef long double RiccatiReal;
 constexpr int kBlock = 64;
 constexpr double kStationaryTolerance = 1e-20;
 
-/// Largest model order with an unrolled (fixed-size) kernel; larger orders use a generic loop.
-constexpr int kMaxFixedOrder = 12;
-
-std::vector<double> convolve(const std::vector<double>& a, const std::vector<double>& b) {
-  std::vector<double> c(a.size() + b.size() - 1, 0.0);
-  for (std::size_t i = 0; i < a.size(); ++i)
-    for (std::size_t j = 0; j < b.size(); ++j) c[i + j] += a[i] * b[j];
-  return c;
-}
-
-/// Coefficients of b(q^-1)/a(q^-1) padded to a common length m + 1, a0 = 1.
-struct Polynomials {
-  int m = 0;
-  std::vector<double> b;  ///< b0 .. bm
-  std::vector<double> a;  ///< a0 = 1, a1 .. am
-};
-
-Polynomials padded(const std::vector<double>& num, const std::vector<double>& den) {
-  Polynomials p;
-  p.m = static_cast<int>(std::max(num.size(), den.size())) - 1;
-  p.b.assign(p.m + 1, 0.0);
-  p.a.assign(p.m + 1, 0.0);
-  const double a0 = den[0];
-  for (std::size_t i = 0; i < num.size(); ++i) p.b[i] = num[i] / a0;
-  for (std::size_t i = 0; i < den.size(); ++i) p.a[i] = den[i] / a0;
-  return p;
-}
-
-// ---------------------------------------------------------------------------------------------
-// Filtering kernels (direct form II transposed), zero initial state, out = scale * (filter in).
-// `in` and `out` may be the same array. The state lives in a fixed-size array for
-// M <= kMaxFixedOrder (M = 0 selects the generic loop).
-//   causal:      y(t) = b0 x(t) + s_1,  s_i <- b_i x(t) - a_i y(t) + s_{i+1}   (t = 0 .. n-1)
-//   anti-causal: the same recursion run from t = n-1 down to 0, which is G^T = J G J.
-// ---------------------------------------------------------------------------------------------
-
-/// The m + 1 state values of a direct-form-II-transposed filter, zero: on the stack for a fixed
-/// order M > 0, on the heap for the generic kernel (M = 0).
-template <int M>
-class FilterState {
- public:
-  explicit FilterState(int m) {
-    if (M == 0) dynamic_.assign(static_cast<std::size_t>(m) + 1, 0.0);
-  }
-  double* data() { return M == 0 ? dynamic_.data() : fixed_.data(); }
-
- private:
-  std::array<double, (M > 0 ? M : 1) + 1> fixed_{};
-  std::vector<double> dynamic_;
-};
-
-template <int M, bool Reverse>
-void filter_kernel(const Polynomials& p, const double* in, double* out, Eigen::Index n,
-                   double scale) {
-  const int m = M > 0 ? M : p.m;
-  FilterState<M> state(m);
-  double* s = state.data();
-  const double* b = p.b.data();
-  const double* a = p.a.data();
-  // s[i] holds s_{i+1}, i = 0 .. m-1; s[m] = 0.
-  for (Eigen::Index k = 0; k < n; ++k) {
-    const Eigen::Index t = Reverse ? n - 1 - k : k;
-    const double xt = in[t];
-    const double yt = b[0] * xt + s[0];
-    for (int i = 0; i < m; ++i) s[i] = b[i + 1] * xt - a[i + 1] * yt + s[i + 1];
-    out[t] = scale * yt;
-  }
-}
-
-/// Sum of squares of the causal filter output, without storing it.
-template <int M>
-double filter_energy_kernel(const Polynomials& p, const double* x, Eigen::Index n) {
-  const int m = M > 0 ? M : p.m;
-  FilterState<M> state(m);
-  double* s = state.data();
-  const double* b = p.b.data();
-  const double* a = p.a.data();
-  double energy = 0.0;
-  for (Eigen::Index t = 0; t < n; ++t) {
-    const double xt = x[t];
-    const double yt = b[0] * xt + s[0];
-    for (int i = 0; i < m; ++i) s[i] = b[i + 1] * xt - a[i + 1] * yt + s[i + 1];
-    energy += yt * yt;
-  }
-  return energy;
-}
-
-// Dispatch on the order: fixed-size kernels for m = 0 .. kMaxFixedOrder, generic otherwise.
-template <template <int> class Kernel, int M = 1, class... Args>
-auto dispatch(int m, Args&&... args) {
-  if constexpr (M > kMaxFixedOrder) {
-    return Kernel<0>::run(std::forward<Args>(args)...);
-  } else {
-    if (m == M) return Kernel<M>::run(std::forward<Args>(args)...);
-    return dispatch<Kernel, M + 1>(m, std::forward<Args>(args)...);
-  }
-}
-
-template <int M>
-struct Filter {
-  static void run(const Polynomials& p, const double* in, double* out, Eigen::Index n, bool reverse,
-                  double scale) {
-    if (reverse) {
-      filter_kernel<M, true>(p, in, out, n, scale);
-    } else {
-      filter_kernel<M, false>(p, in, out, n, scale);
-    }
-  }
-};
-
-template <int M>
-struct FilterEnergy {
-  static double run(const Polynomials& p, const double* x, Eigen::Index n) {
-    return filter_energy_kernel<M>(p, x, n);
-  }
-};
-
-/// out = scale * F in (reverse: scale * F^T in).
-void filter(const Polynomials& p, const double* in, double* out, Eigen::Index n, bool reverse,
-            double scale = 1.0) {
-  if (p.m == 0) {
-    const double g = scale * p.b[0];
-    for (Eigen::Index t = 0; t < n; ++t) out[t] = g * in[t];
-    return;
-  }
-  dispatch<Filter>(p.m, p, in, out, n, reverse, scale);
-}
-
-double filter_energy(const Polynomials& p, const double* x, Eigen::Index n) {
-  if (p.m == 0) {
-    double e = 0.0;
-    for (Eigen::Index t = 0; t < n; ++t) e += x[t] * x[t];
-    return p.b[0] * p.b[0] * e;
-  }
-  return dispatch<FilterEnergy>(p.m, p, x, n);
-}
-
 // ---------------------------------------------------------------------------------------------
 // The Kalman factorisation of S = I + zeta F F^T.
 // ---------------------------------------------------------------------------------------------
@@ -198,7 +70,8 @@ double filter_energy(const Polynomials& p, const double* x, Eigen::Index n) {
 /// The observable canonical realisation of F, in the coordinates of filter_kernel:
 ///   A = [-a | shift], A(i,0) = -a_{i+1}, A(i,i+1) = 1;  B_i = b_{i+1} - a_{i+1} b0;  C = e_1^T;
 ///   D = b0.
-/// The time-varying gains K_t (m each) and 1/Sigma_t for t < stored(), then constant ones.
+/// Gain storage: the time-varying gains K_t (m each) and 1/Sigma_t for t < stored(), then the
+/// constant stationary pair.
 struct Factorisation {
   int m = 0;
   std::vector<double> a;          ///< a_1 .. a_m
@@ -208,12 +81,143 @@ struct Factorisation {
   std::vector<double> c_inf;      ///< a + gain_inf, the first column of -Abar for t >= stored()
   double inv_sigma_inf = 1.0;
   Eigen::Index stored() const { return static_cast<Eigen::Index>(inv_sigma.size()); }
+
+  template <class Real>
+  void append(const std::vector<Real>& K, Real sigma) {
+    assert(static_cast<int>(K.size()) == m);
+    for (int i = 0; i < m; ++i)
+      gains.push_back(static_cast<double>(K[static_cast<std::size_t>(i)]));
+    inv_sigma.push_back(static_cast<double>(1 / sigma));
+  }
+
+  /// The last stored pair becomes the stationary one.
+  void finish() {
+    assert(stored() > 0);
+    gain_inf.assign(gains.end() - m, gains.end());
+    c_inf.resize(static_cast<std::size_t>(m));
+    for (std::size_t i = 0; i < c_inf.size(); ++i) c_inf[i] = a[i] + gain_inf[i];
+    inv_sigma_inf = inv_sigma.back();
+    gains.shrink_to_fit();
+    inv_sigma.shrink_to_fit();
+  }
 };
 
 template <class Real>
 Real abs_value(Real x) {
   return x < 0 ? -x : x;
 }
+
+/// The Riccati recursion of the one-step predictor for F = (A, B, C = e_1^T, D), P_0 = 0:
+///   Sigma_t = P_t(0,0) + zeta D^2 + 1,  K_t = (A P_t e_1 + zeta B D) / Sigma_t,
+///   P_{t+1} = Abar P_t Abar^T + zeta r r^T + K_t K_t^T,  Abar = A - K_t e_1^T, r = B - K_t D
+/// (Joseph form). P is m x m row-major; no allocation per step.
+template <class Real>
+class RiccatiRecursion {
+ public:
+  RiccatiRecursion(const Polynomials& f, Real zeta)
+      : m_(f.m),
+        zeta_(zeta),
+        D_(f.b[0]),
+        a_(f.a.begin() + 1, f.a.end()),
+        B_(size(m_)),
+        P_(size(m_) * size(m_), 0),
+        AP_(P_.size()),
+        Pn_(P_.size()),
+        K_(size(m_)),
+        c_(size(m_)),
+        r_(size(m_)) {
+    assert(m_ >= 1);
+    for (int i = 0; i < m_; ++i) B_[size(i)] = f.b[size(i) + 1] - a_[size(i)] * D_;
+  }
+
+  /// Sigma_t and K_t from P_t, then P_t <- P_{t+1}. Afterwards sigma() and K() are those of t,
+  /// norm_p() = |P_{t+1}|_F^2 and norm_dp() = |P_{t+1} - P_t|_F^2.
+  void step() {
+    const int m = m_;
+    sigma_ = P_[idx(0, 0)] + zeta_ * D_ * D_ + 1;
+    for (int i = 0; i < m; ++i) {
+      const Real next = i + 1 < m ? P_[idx(i + 1, 0)] : 0;
+      K_[size(i)] = (next - a_[size(i)] * P_[idx(0, 0)] + zeta_ * B_[size(i)] * D_) / sigma_;
+    }
+    // Abar's first column is -c, c_i = a_{i+1} + K_i, the rest a shift.
+    for (int i = 0; i < m; ++i) {
+      c_[size(i)] = a_[size(i)] + K_[size(i)];
+      r_[size(i)] = B_[size(i)] - K_[size(i)] * D_;
+    }
+    for (int i = 0; i < m; ++i)  // AP = Abar P
+      for (int j = 0; j < m; ++j)
+        AP_[idx(i, j)] = (i + 1 < m ? P_[idx(i + 1, j)] : 0) - c_[size(i)] * P_[idx(0, j)];
+    for (int i = 0; i < m; ++i) {
+      for (int j = 0; j <= i; ++j) {  // (Abar P Abar^T)_ij = AP_i,j+1 - c_j AP_i,0
+        Pn_[idx(i, j)] = (j + 1 < m ? AP_[idx(i, j + 1)] : 0) - c_[size(j)] * AP_[idx(i, 0)] +
+                         zeta_ * r_[size(i)] * r_[size(j)] + K_[size(i)] * K_[size(j)];
+      }
+    }
+    norm_p_ = 0;
+    norm_dp_ = 0;
+    for (int i = 0; i < m; ++i) {
+      for (int j = 0; j <= i; ++j) {  // symmetrise from the lower triangle
+        const Real v = Pn_[idx(i, j)];
+        const Real w = i == j ? 1 : 2;
+        norm_dp_ += w * (v - P_[idx(i, j)]) * (v - P_[idx(i, j)]);
+        norm_p_ += w * v * v;
+        P_[idx(i, j)] = v;
+        P_[idx(j, i)] = v;
+      }
+    }
+  }
+
+  Real sigma() const { return sigma_; }
+  const std::vector<Real>& K() const { return K_; }
+  Real norm_p() const { return norm_p_; }
+  Real norm_dp() const { return norm_dp_; }
+
+ private:
+  static std::size_t size(int i) { return static_cast<std::size_t>(i); }
+  std::size_t idx(int i, int j) const { return size(i) * size(m_) + size(j); }
+
+  int m_;
+  Real zeta_, D_;
+  std::vector<Real> a_, B_;
+  std::vector<Real> P_, AP_, Pn_;
+  std::vector<Real> K_, c_, r_;
+  Real sigma_ = 0, norm_p_ = 0, norm_dp_ = 0;
+};
+
+/// Stationarity of (P_t, K_t, Sigma_t): once per block of kBlock steps, the largest squared
+/// relative change per step in the block is compared with kStationaryTolerance^2.
+template <class Real>
+class StationarityMonitor {
+ public:
+  explicit StationarityMonitor(int m) : K_prev_(static_cast<std::size_t>(m), 0) {}
+
+  /// Observes step t; true when the block ending at t was stationary.
+  bool observe(Eigen::Index t, const RiccatiRecursion<Real>& r) {
+    const std::vector<Real>& K = r.K();
+    Real norm_k = 0, norm_dk = 0;
+    for (std::size_t i = 0; i < K.size(); ++i) {
+      norm_k = std::max(norm_k, abs_value(K[i]));
+      norm_dk = std::max(norm_dk, abs_value(K[i] - K_prev_[i]));
+    }
+    const Real sigma = r.sigma();
+    const Real dsigma = (sigma - sigma_prev_) / sigma;
+    const Real change =
+        std::max({r.norm_p() > 0 ? r.norm_dp() / r.norm_p() : Real(0),
+                  norm_k > 0 ? (norm_dk / norm_k) * (norm_dk / norm_k) : Real(0), dsigma * dsigma});
+    if (t > 0) block_change_ = std::max(block_change_, change);
+    K_prev_ = K;
+    sigma_prev_ = sigma;
+    if ((t + 1) % kBlock != 0) return false;
+    if (block_change_ <= Real(kStationaryTolerance) * Real(kStationaryTolerance)) return true;
+    block_change_ = 0;
+    return false;
+  }
+
+ private:
+  std::vector<Real> K_prev_;
+  Real sigma_prev_ = 0;
+  Real block_change_ = 0;  // squared relative change
+};
 
 Factorisation factorise(const Polynomials& f, double zeta_in, Eigen::Index n) {
   using Real = RiccatiReal;
@@ -222,91 +226,29 @@ Factorisation factorise(const Polynomials& f, double zeta_in, Eigen::Index n) {
   Factorisation fac;
   fac.m = m;
   fac.a.assign(f.a.begin() + 1, f.a.end());
-  const Real D = f.b[0];
-  std::vector<Real> a(fac.a.begin(), fac.a.end()), B(m);
-  for (int i = 0; i < m; ++i) B[i] = f.b[i + 1] - a[i] * D;
 
   if (m == 0) {  // static gain: S = (1 + zeta D^2) I
+    const Real D = f.b[0];
     fac.inv_sigma_inf = static_cast<double>(1 / (1 + zeta * D * D));
     return fac;
   }
 
-  // P (m x m, row-major), work arrays; no allocation inside the loop.
-  const auto idx = [m](int i, int j) { return static_cast<std::size_t>(i) * m + j; };
-  std::vector<Real> P(static_cast<std::size_t>(m) * m, 0.0), AP(P.size()), Pn(P.size());
-  std::vector<Real> K(m), K_prev(m, 0.0), c(m), r(m);
-  Real sigma_prev = 0;
-  Real block_change = 0;  // squared relative change
-  fac.gains.reserve(static_cast<std::size_t>(std::min<Eigen::Index>(n, 4096)) * m);
+  RiccatiRecursion<Real> riccati(f, zeta);
+  StationarityMonitor<Real> monitor(m);
+  fac.gains.reserve(static_cast<std::size_t>(std::min<Eigen::Index>(n, 4096)) *
+                    static_cast<std::size_t>(m));
   fac.inv_sigma.reserve(static_cast<std::size_t>(std::min<Eigen::Index>(n, 4096)));
-
   for (Eigen::Index t = 0; t < n; ++t) {
-    // Sigma_t = P_00 + zeta D^2 + 1,  K_t = (A P e_1 + zeta B D) / Sigma_t.
-    const Real sigma = P[idx(0, 0)] + zeta * D * D + 1;
-    for (int i = 0; i < m; ++i) {
-      const Real next = i + 1 < m ? P[idx(i + 1, 0)] : 0;
-      K[i] = (next - a[i] * P[idx(0, 0)] + zeta * B[i] * D) / sigma;
-    }
-    for (int i = 0; i < m; ++i) fac.gains.push_back(static_cast<double>(K[i]));
-    fac.inv_sigma.push_back(static_cast<double>(1 / sigma));
-
-    // Joseph form: P' = Abar P Abar^T + zeta r r^T + K K^T, Abar = A - K e_1^T (its first
-    // column is -c, c_i = a_{i+1} + K_i, the rest a shift), r = B - K D.
-    for (int i = 0; i < m; ++i) {
-      c[i] = a[i] + K[i];
-      r[i] = B[i] - K[i] * D;
-    }
-    for (int i = 0; i < m; ++i)  // AP = Abar P
-      for (int j = 0; j < m; ++j)
-        AP[idx(i, j)] = (i + 1 < m ? P[idx(i + 1, j)] : 0) - c[i] * P[idx(0, j)];
-    Real norm_p = 0, norm_dp = 0;
-    for (int i = 0; i < m; ++i) {
-      for (int j = 0; j <= i; ++j) {  // (Abar P Abar^T)_ij = AP_i,j+1 - c_j AP_i,0
-        const Real v = (j + 1 < m ? AP[idx(i, j + 1)] : 0) - c[j] * AP[idx(i, 0)] +
-                       zeta * r[i] * r[j] + K[i] * K[j];
-        Pn[idx(i, j)] = v;
-      }
-    }
-    for (int i = 0; i < m; ++i) {
-      for (int j = 0; j <= i; ++j) {  // symmetrise from the lower triangle
-        const Real v = Pn[idx(i, j)];
-        const Real w = i == j ? 1 : 2;
-        norm_dp += w * (v - P[idx(i, j)]) * (v - P[idx(i, j)]);
-        norm_p += w * v * v;
-        P[idx(i, j)] = v;
-        P[idx(j, i)] = v;
-      }
-    }
-    if (!std::isfinite(static_cast<double>(norm_p))) {
+    riccati.step();
+    fac.append(riccati.K(), riccati.sigma());
+    if (!std::isfinite(static_cast<double>(riccati.norm_p()))) {
       throw InvalidArgument(
           "model G: the Riccati recursion of the structured backend overflowed at sample " +
           std::to_string(t) + "; expected a stable G (or at least F = G H detectable)");
     }
-
-    // Stationarity of (P_t, K_t, Sigma_t): squared relative change per step.
-    Real norm_k = 0, norm_dk = 0;
-    for (int i = 0; i < m; ++i) {
-      norm_k = std::max(norm_k, abs_value(K[i]));
-      norm_dk = std::max(norm_dk, abs_value(K[i] - K_prev[i]));
-    }
-    const Real dsigma = (sigma - sigma_prev) / sigma;
-    const Real change =
-        std::max({norm_p > 0 ? norm_dp / norm_p : Real(0),
-                  norm_k > 0 ? (norm_dk / norm_k) * (norm_dk / norm_k) : Real(0), dsigma * dsigma});
-    if (t > 0) block_change = std::max(block_change, change);
-    K_prev = K;
-    sigma_prev = sigma;
-    if ((t + 1) % kBlock == 0) {
-      if (block_change <= Real(kStationaryTolerance) * Real(kStationaryTolerance)) break;
-      block_change = 0;
-    }
+    if (monitor.observe(t, riccati)) break;
   }
-  fac.gain_inf.assign(fac.gains.end() - m, fac.gains.end());
-  fac.c_inf.resize(m);
-  for (int i = 0; i < m; ++i) fac.c_inf[i] = fac.a[i] + fac.gain_inf[i];
-  fac.inv_sigma_inf = fac.inv_sigma.back();
-  fac.gains.shrink_to_fit();
-  fac.inv_sigma.shrink_to_fit();
+  fac.finish();
   return fac;
 }
 

@@ -1,9 +1,10 @@
 #include "ilc/system.hpp"
 
-#include "ilc/lifted.hpp"
-
 #include <algorithm>
 #include <cmath>
+
+#include "filter_kernels.hpp"
+#include "ilc/lifted.hpp"
 
 namespace ilc {
 namespace {
@@ -20,13 +21,6 @@ void check_coefficients(const std::vector<double>& c, const std::string& what) {
 
 void trim_trailing_zeros(std::vector<double>& c) {
   while (c.size() > 1 && c.back() == 0.0) c.pop_back();
-}
-
-std::vector<double> convolve(const std::vector<double>& a, const std::vector<double>& b) {
-  std::vector<double> c(a.size() + b.size() - 1, 0.0);
-  for (std::size_t i = 0; i < a.size(); ++i)
-    for (std::size_t j = 0; j < b.size(); ++j) c[i + j] += a[i] * b[j];
-  return c;
 }
 
 }  // namespace
@@ -60,26 +54,17 @@ double TransferFunction::dc_gain() const {
 }
 
 Vector TransferFunction::filter(const Vector& u) const {
-  // Direct form II transposed: y(t) = b0 u(t) + s_1, s_i <- b_i u(t) - a_i y(t) + s_{i+1},
-  // with s_{m+1} = 0. One pass, O(n m).
-  const int m = order();
-  std::vector<double> b(m + 2, 0.0), a(m + 2, 0.0), s(m + 2, 0.0);
-  std::copy(num_.begin(), num_.end(), b.begin());
-  std::copy(den_.begin(), den_.end(), a.begin());
-  const Eigen::Index n = u.size();
-  Vector y(n);
-  for (Eigen::Index t = 0; t < n; ++t) {
-    const double x = u[t];
-    const double yt = b[0] * x + s[1];
-    for (int i = 1; i <= m; ++i) s[i] = b[i] * x - a[i] * yt + s[i + 1];
-    y[t] = yt;
-  }
+  // Direct form II transposed (filter_kernels.hpp), one pass, O(n m).
+  Vector y(u.size());
+  detail::filter(detail::padded(num_, den_), u.data(), y.data(), u.size(), false);
   return y;
 }
 
 Vector TransferFunction::filter_adjoint(const Vector& u) const {
-  Vector r = u.reverse();
-  return filter(r).reverse();
+  // The same recursion run backwards in time: G^T = J G J.
+  Vector y(u.size());
+  detail::filter(detail::padded(num_, den_), u.data(), y.data(), u.size(), true);
+  return y;
 }
 
 Vector TransferFunction::markov(Eigen::Index n) const {
@@ -112,7 +97,7 @@ StateSpace TransferFunction::state_space() const {
 }
 
 TransferFunction TransferFunction::series(const TransferFunction& other) const {
-  return TransferFunction(convolve(num_, other.num_), convolve(den_, other.den_));
+  return TransferFunction(detail::convolve(num_, other.num_), detail::convolve(den_, other.den_));
 }
 
 }  // namespace ilc

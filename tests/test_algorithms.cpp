@@ -1,7 +1,7 @@
 // The numbered equations of Sections II-III, each against an independent dense computation.
-#include "testing.hpp"
-
 #include <cmath>
+
+#include "testing.hpp"
 
 namespace ilc {
 namespace {
@@ -35,7 +35,8 @@ KalmanOptions options(GainRule rule) {
 
 TEST(Equation13, EqualsObserver5CombinedWith12) {
   // Solve (5) and (12) jointly for (z_hat_{k+1}, u_{k+1}):
-  //   z_hat_{k+1} - G u_{k+1} = z_hat_k - G u_k + kappa (y_k - z_hat_k),  u_{k+1} + M z_hat_{k+1} = 0
+  //   z_hat_{k+1} - G u_{k+1} = z_hat_k - G u_k + kappa (y_k - z_hat_k),  u_{k+1} + M z_hat_{k+1} =
+  //   0
   // and compare with the step of the algorithm, which uses (13).
   const Eigen::Index n = 60;
   const LqWeights w = paper_weights();
@@ -121,7 +122,8 @@ TEST(Equation16, IsApproachedAsZetaGrows) {
 
 TEST(KalmanIlc, ScalarRecursionFollowsTheDesignFormulas) {
   const Eigen::Index n = 30;
-  const KalmanIlc kalman(make_dense_lq(paper_model(), paper_weights(), n), options(GainRule::kalman));
+  const KalmanIlc kalman(make_dense_lq(paper_model(), paper_weights(), n),
+                         options(GainRule::kalman));
   LearningState s = kalman.initial_state();
   std::mt19937_64 rng(3);
   for (long k = 0; k < 40; ++k) {
@@ -217,8 +219,12 @@ TEST(TraditionalIlc, EqualsTheLiftedUpdate14) {
   const Eigen::Index n = 80;
   const TransferFunction h = butterworth(2, 0.2);
   const TraditionalIlc filters(zero_phase_filter(h, n), shifted_filter(0.9, 4, n));
-  const TraditionalIlc lifted(matrix_operator(zero_phase(h, n)), matrix_operator(shift_gain(0.9, 4, n)));
-  const Matrix Q = h.lifted(n) * h.lifted(n).transpose(), L = shift_gain(0.9, 4, n);
+  // The reference Q = H H^T and L = 0.9 q^4 are built by loops from the definitions; the
+  // `lifted` algorithm runs on the library's own lifted matrices.
+  const TraditionalIlc lifted(matrix_operator(zero_phase_matrix(h, n)),
+                              matrix_operator(shifted_matrix(0.9, 4, n)));
+  const Matrix H = testing::toeplitz_by_loops(testing::impulse_response(h.num(), h.den(), n));
+  const Matrix Q = H * H.transpose(), L = testing::shift_by_loops(0.9, 4, n);
   LearningState a = filters.initial_state(), b = lifted.initial_state();
   Vector u = Vector::Zero(n);
   std::mt19937_64 rng(14);
@@ -227,8 +233,8 @@ TEST(TraditionalIlc, EqualsTheLiftedUpdate14) {
     const TrialReport r = filters.step(a, y);
     lifted.step(b, y);
     u = (Q * (u + L * (-y))).eval();  // e = -y
-    ILC_EXPECT_NEAR_REL(a.u, u, 1e-12);
-    ILC_EXPECT_NEAR_REL(b.u, u, 1e-12);
+    ILC_EXPECT_NEAR_REL(a.u, u, 1e-13);
+    ILC_EXPECT_NEAR_REL(b.u, u, 1e-13);
     EXPECT_FALSE(r.kappa || r.p || r.r_delta);
   }
 }
@@ -242,15 +248,41 @@ struct Case {
 
 std::vector<Case> cases() {
   auto lq = [](Eigen::Index n) { return make_dense_lq(paper_model(), paper_weights(), n); };
+  auto structured = [](Eigen::Index n) {
+    return make_structured_lq(paper_model(), paper_weights(), n);
+  };
   return {
-      {"adaptive", [=](Eigen::Index n) { return std::make_shared<KalmanIlc>(lq(n), options(GainRule::adaptive)); }},
-      {"fixed", [=](Eigen::Index n) { return std::make_shared<KalmanIlc>(lq(n), options(GainRule::fixed)); }},
-      {"kalman", [=](Eigen::Index n) { return std::make_shared<KalmanIlc>(lq(n), options(GainRule::kalman)); }},
-      {"full", [=](Eigen::Index n) {
+      {"adaptive",
+       [=](Eigen::Index n) {
+         return std::make_shared<KalmanIlc>(lq(n), options(GainRule::adaptive));
+       }},
+      {"fixed",
+       [=](Eigen::Index n) {
+         return std::make_shared<KalmanIlc>(lq(n), options(GainRule::fixed));
+       }},
+      {"kalman",
+       [=](Eigen::Index n) {
+         return std::make_shared<KalmanIlc>(lq(n), options(GainRule::kalman));
+       }},
+      {"adaptive_structured",
+       [=](Eigen::Index n) {
+         return std::make_shared<KalmanIlc>(structured(n), options(GainRule::adaptive));
+       }},
+      {"fixed_structured",
+       [=](Eigen::Index n) {
+         return std::make_shared<KalmanIlc>(structured(n), options(GainRule::fixed));
+       }},
+      {"kalman_structured",
+       [=](Eigen::Index n) {
+         return std::make_shared<KalmanIlc>(structured(n), options(GainRule::kalman));
+       }},
+      {"full",
+       [=](Eigen::Index n) {
          const Matrix I = Matrix::Identity(n, n);
          return std::make_shared<FullCovarianceIlc>(lq(n), 1e4 * I, 5e-5 * I, 1e-6 * I);
        }},
-      {"traditional", [](Eigen::Index n) {
+      {"traditional",
+       [](Eigen::Index n) {
          return std::make_shared<TraditionalIlc>(zero_phase_filter(butterworth(2, 0.2), n),
                                                  shifted_filter(0.9, 4, n));
        }},
@@ -354,26 +386,37 @@ TEST(Validation, ConstructorsNameTheBadParameter) {
   EXPECT_EQ(message([&] { KalmanIlc(lq, o); }), "kappa 1.5 must be in (0, 1]");
   LqWeights w = paper_weights();
   w.zeta = 0.0;
-  EXPECT_EQ(message([&] { make_dense_lq(paper_model(), w, 10); }), "zeta 0 must be a finite number > 0");
+  EXPECT_EQ(message([&] { make_dense_lq(paper_model(), w, 10); }),
+            "zeta 0 must be a finite number > 0");
   w.zeta = -3.0;
-  EXPECT_EQ(message([&] { make_dense_lq(paper_model(), w, 10); }), "zeta -3 must be a finite number > 0");
-  EXPECT_EQ(message([&] { make_dense_lq(paper_model(), paper_weights(), 1); }), "samples n 1 must be at least 2");
+  EXPECT_EQ(message([&] { make_dense_lq(paper_model(), w, 10); }),
+            "zeta -3 must be a finite number > 0");
+  EXPECT_EQ(message([&] { make_dense_lq(paper_model(), paper_weights(), 1); }),
+            "samples n 1 must be at least 2");
   w = paper_weights();
   w.delta_g = NAN;
-  EXPECT_EQ(message([&] { make_dense_lq(paper_model(), w, 10); }), "delta_g nan must be a finite number >= 0");
+  EXPECT_EQ(message([&] { make_dense_lq(paper_model(), w, 10); }),
+            "delta_g nan must be a finite number >= 0");
   w = LqWeights{};
   w.W_z = Matrix::Identity(9, 9);
   EXPECT_EQ(message([&] { make_dense_lq(paper_model(), w, 10); }), "W_z is 9x9, expected 10x10");
   w = LqWeights{};
   w.W_u_inv = Matrix::Identity(10, 10);
   w.W_u_inv->coeffRef(2, 3) = INFINITY;
-  EXPECT_EQ(message([&] { make_dense_lq(paper_model(), w, 10); }), "W_u^-1 entry (2, 3) is inf, expected a finite number");
-  EXPECT_EQ(message([&] { make_dense_lq(Matrix::Identity(4, 5), LqWeights{}); }), "G is 4x5, expected 4x4");
-  EXPECT_EQ(message([&] { TraditionalIlc(zero_phase_filter(butterworth(2, 0.2), 10), shifted_filter(0.9, 4, 11)); }),
+  EXPECT_EQ(message([&] { make_dense_lq(paper_model(), w, 10); }),
+            "W_u^-1 entry (2, 3) is inf, expected a finite number");
+  EXPECT_EQ(message([&] { make_dense_lq(Matrix::Identity(4, 5), LqWeights{}); }),
+            "G is 4x5, expected 4x4");
+  EXPECT_EQ(message([&] {
+              TraditionalIlc(zero_phase_filter(butterworth(2, 0.2), 10),
+                             shifted_filter(0.9, 4, 11));
+            }),
             "Q has 10 samples but L has 11");
   const Matrix I = Matrix::Identity(10, 10);
-  EXPECT_EQ(message([&] { FullCovarianceIlc(lq, I, Matrix::Zero(10, 10), I); }), "R_n must be positive definite");
-  EXPECT_EQ(message([&] { FullCovarianceIlc(lq, Matrix::Identity(9, 9), I, I); }), "P0 is 9x9, expected 10x10");
+  EXPECT_EQ(message([&] { FullCovarianceIlc(lq, I, Matrix::Zero(10, 10), I); }),
+            "R_n must be positive definite");
+  EXPECT_EQ(message([&] { FullCovarianceIlc(lq, Matrix::Identity(9, 9), I, I); }),
+            "P0 is 9x9, expected 10x10");
 }
 
 }  // namespace
@@ -388,7 +431,7 @@ TEST(DenseLq, ExplicitWeightMatricesGiveTheSameOperatorsAsFilterWeights) {
   const LqWeights filters = testing::paper_weights();
   LqWeights matrices;
   matrices.W_z = 1e3 * Matrix::Identity(n, n);
-  matrices.W_u_inv = zero_phase(butterworth(2, 0.2), n);
+  matrices.W_u_inv = zero_phase_matrix(butterworth(2, 0.2), n);
   matrices.Delta_G = 0.5 * Matrix::Identity(n, n);
   EXPECT_TRUE(filters.filter_based());
   EXPECT_FALSE(matrices.filter_based());

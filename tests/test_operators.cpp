@@ -10,10 +10,13 @@ TEST(Operators, ZeroPhaseFilterIsHHTransposeAndSymmetric) {
   for (Eigen::Index n : {2, 5, 300}) {
     const TransferFunction h = butterworth(2, 0.2);
     const auto q = zero_phase_filter(h, n);
-    const Matrix H = h.lifted(n);
+    // H from the impulse response by the difference equation, laid out by loops: shares no
+    // code with the library's lifting.
+    const Matrix H = testing::toeplitz_by_loops(testing::impulse_response(h.num(), h.den(), n));
     const Vector x = random_vector(rng, n);
-    ILC_EXPECT_NEAR_REL(q->apply(x), H * (H.transpose() * x), 1e-12);
-    ILC_EXPECT_NEAR_REL(q->matrix(), zero_phase(h, n), 1e-15);
+    ILC_EXPECT_NEAR_REL(q->apply(x), H * (H.transpose() * x), 1e-13);
+    ILC_EXPECT_NEAR_REL(q->matrix(), H * H.transpose(), 1e-13);
+    ILC_EXPECT_NEAR_REL(zero_phase_matrix(h, n), H * H.transpose(), 1e-13);
     EXPECT_TRUE(q->matrix().isApprox(q->matrix().transpose(), 1e-14));
   }
 }
@@ -25,7 +28,7 @@ TEST(Operators, ShiftGainReadsAheadAndIsZeroPastTheEnd) {
   for (Eigen::Index t = 0; t < n; ++t) e[t] = static_cast<double>(t + 1);
   const Vector out = shifted_filter(0.9, 4, n)->apply(e);
   for (Eigen::Index t = 0; t < n; ++t) EXPECT_DOUBLE_EQ(out[t], t + 4 < n ? 0.9 * (t + 5) : 0.0);
-  ILC_EXPECT_NEAR_REL(shift_gain(0.9, 4, n) * e, out, 0.0);
+  ILC_EXPECT_NEAR_REL(shifted_matrix(0.9, 4, n) * e, out, 0.0);
   // A negative shift delays.
   const Vector delayed = shifted_filter(2.0, -1, n)->apply(e);
   EXPECT_EQ(delayed[0], 0.0);

@@ -85,6 +85,10 @@ double condition_bound(const Case& c) {
 }
 
 constexpr double kTol = 1e-9;
+// The products (apply_G, control, model_error_energy) are filtering against triangular matrix
+// products, both backward stable: the seeded sweep achieves 6.5e-14 (n <= 700); 2e-13 leaves a
+// factor 3 for other compilers' rounding.
+constexpr double kProductTol = 2e-13;
 constexpr double kEps = 2.220446049250313e-16;
 
 TEST(StructuredLq, ReportsItsBackendAndSize) {
@@ -110,11 +114,13 @@ Vector apply_S(const Case& c, const Vector& x) {
 // that the remaining difference to dense is the dense solve's rounding.
 TEST(StructuredLq, OperationsMatchDenseOnRandomDesigns) {
   std::mt19937_64 rng(20260102);
-  const Eigen::Index sizes[] = {2, 3, 17, 250, 2000};
+  // n = 700 stands for "long": the dense reference costs O(n^3) per design, and at n = 2000 this
+  // test took 18 s on two shared cores; the long-horizon behaviour has its own test below.
+  const Eigen::Index sizes[] = {2, 3, 17, 250, 700};
   int i = 0, cases = 0;
   double worst_products = 0.0, worst_solve = 0.0, worst_reference = 0.0, worst_dense_ref = 0.0;
   for (const Eigen::Index n : sizes) {
-    for (int rep = 0; rep < (n > 1000 ? 4 : 24); ++rep, ++i, ++cases) {
+    for (int rep = 0; rep < (n > 500 ? 4 : n >= 250 ? 12 : 24); ++rep, ++i, ++cases) {
       const Case c = random_case(rng, i, n);
       SCOPED_TRACE(c.text);
       const auto s = make_structured_lq(c.G, c.w, n);
@@ -123,9 +129,9 @@ TEST(StructuredLq, OperationsMatchDenseOnRandomDesigns) {
       Vector e_s(1), e_d(1);
       e_s[0] = s->model_error_energy(x);
       e_d[0] = d->model_error_energy(x);
-      EXPECT_TRUE(near_relative(s->apply_G(x), d->apply_G(x), kTol));
-      EXPECT_TRUE(near_relative(s->control(x), d->control(x), kTol));
-      EXPECT_TRUE(near_relative(e_s, e_d, kTol));
+      EXPECT_TRUE(near_relative(s->apply_G(x), d->apply_G(x), kProductTol));
+      EXPECT_TRUE(near_relative(s->control(x), d->control(x), kProductTol));
+      EXPECT_TRUE(near_relative(e_s, e_d, kProductTol));
       worst_products =
           std::max({worst_products, relative_error(s->apply_G(x), d->apply_G(x)),
                     relative_error(s->control(x), d->control(x)), relative_error(e_s, e_d)});
@@ -192,13 +198,13 @@ RunErrors compare_runs(const Case& c, GainRule rule, int trials, std::uint64_t s
 // iterations.
 TEST(StructuredLq, KalmanIlcRunsMatchDense) {
   std::mt19937_64 rng(20260103);
-  const Eigen::Index sizes[] = {2, 3, 17, 250, 2000};
+  const Eigen::Index sizes[] = {2, 3, 17, 250, 700};  // 700: see OperationsMatchDense...
   const GainRule rules[] = {GainRule::adaptive, GainRule::fixed, GainRule::kalman};
   const char* rule_names[] = {"adaptive", "fixed", "kalman"};
   int i = 0;
   RunErrors worst;
   for (const Eigen::Index n : sizes) {
-    for (int rep = 0; rep < (n > 1000 ? 2 : 6); ++rep, ++i) {
+    for (int rep = 0; rep < (n > 500 ? 3 : 6); ++rep, ++i) {
       const Case c = random_case(rng, i, n);
       const int r = i % 3;
       SCOPED_TRACE(c.text + ", rule " + rule_names[r]);
@@ -228,9 +234,9 @@ TEST(StructuredLq, PaperDesignRunMatchesDense) {
 }
 
 // The agreement does not degrade with the horizon: for the same lightly damped design, the
-// difference to dense at n = 2000 is within 10x of that at n = 250, and the structured solve of
-// a manufactured problem (x given, v = S x by filtering) is as accurate at n = 200000 as at
-// n = 2000.
+// difference to dense at n = 1000 is within 10x of that at n = 125 (8x the horizon; the dense
+// reference at n = 2000 made this test take 4 s), and the structured solve of a manufactured
+// problem (x given, v = S x by filtering) is as accurate at n = 200000 as at n = 2000.
 TEST(StructuredLq, AgreementDoesNotDegradeWithHorizon) {
   Case c;
   c.G = TransferFunction({0.0, 0.05, 0.03}, {1.0, -2.0 * 0.99 * std::cos(0.1), 0.99 * 0.99});
@@ -239,7 +245,7 @@ TEST(StructuredLq, AgreementDoesNotDegradeWithHorizon) {
   c.w.delta_g = 0.5;
   std::mt19937_64 rng(20260104);
   double solve_err[2], run_err[2];
-  const Eigen::Index sizes[] = {250, 2000};
+  const Eigen::Index sizes[] = {125, 1000};
   for (int j = 0; j < 2; ++j) {
     c.n = sizes[j];
     const Vector v = random_vector(rng, c.n);
@@ -248,11 +254,15 @@ TEST(StructuredLq, AgreementDoesNotDegradeWithHorizon) {
     run_err[j] = compare_runs(c, GainRule::adaptive, 20, 11).u;
   }
   std::printf(
-      "[ structured ] lightly damped, zeta 1e4: solve_S vs dense %.3g (n 250) %.3g (n 2000);"
-      " run u %.3g (n 250) %.3g (n 2000)\n",
+      "[ structured ] lightly damped, zeta 1e4: solve_S vs dense %.3g (n 125) %.3g (n 1000);"
+      " run u %.3g (n 125) %.3g (n 1000)\n",
       solve_err[0], solve_err[1], run_err[0], run_err[1]);
   EXPECT_LE(solve_err[1], 10.0 * std::max(solve_err[0], 1e-15));
   EXPECT_LE(run_err[1], 10.0 * std::max(run_err[0], 1e-15));
+  // And in absolute terms (achieved: 2.6e-10 and 4.9e-11 at n = 1000, i.e. eps cond(S) with
+  // cond(S) ~ 1e6 for this design).
+  EXPECT_LE(solve_err[1], 1e-9);
+  EXPECT_LE(run_err[1], 1e-9);
 
   double manufactured[2];
   const Eigen::Index long_sizes[] = {2000, 200000};
@@ -265,6 +275,7 @@ TEST(StructuredLq, AgreementDoesNotDegradeWithHorizon) {
   std::printf("[ structured ] manufactured solution |y - x| / |x|: %.3g (n 2000) %.3g (n 200000)\n",
               manufactured[0], manufactured[1]);
   EXPECT_LE(manufactured[1], 10.0 * std::max(manufactured[0], 1e-15));
+  EXPECT_LE(manufactured[1], 1e-9);  // achieved 1.2e-10 at n = 200000
 }
 
 // Large zeta (up to 1e8) with lightly damped poles: the solve stays at the accuracy the problem's

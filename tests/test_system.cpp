@@ -1,6 +1,6 @@
-#include "testing.hpp"
-
 #include <cmath>
+
+#include "testing.hpp"
 
 namespace ilc {
 namespace {
@@ -18,13 +18,19 @@ TEST(TransferFunction, NormalisesByA0AndTrimsTrailingZeros) {
 
 TEST(TransferFunction, RejectsBadCoefficientsNamingThem) {
   const auto message = [](auto&& f) { return testing::error_message(f); };
-  EXPECT_EQ(message([] { TransferFunction({1.0}, {0.0, 1.0}); }),
+  EXPECT_EQ(message([] {
+              TransferFunction({1.0}, {0.0, 1.0});
+            }),
             "denominator coefficient a0 0 must be nonzero (it multiplies y(t))");
   EXPECT_EQ(message([] { TransferFunction({}, {1.0}); }),
             "numerator is empty, expected at least one coefficient");
-  EXPECT_EQ(message([] { TransferFunction({1.0, NAN}, {1.0}); }),
+  EXPECT_EQ(message([] {
+              TransferFunction({1.0, NAN}, {1.0});
+            }),
             "numerator coefficient 1 is nan, expected a finite number");
-  EXPECT_EQ(message([] { TransferFunction({1.0}, {1.0, INFINITY}); }),
+  EXPECT_EQ(message([] {
+              TransferFunction({1.0}, {1.0, INFINITY});
+            }),
             "denominator coefficient 1 is inf, expected a finite number");
 }
 
@@ -54,10 +60,11 @@ TEST(TransferFunction, FilteringEqualsLiftedProductAndAdjointEqualsTranspose) {
         const Vector u = random_vector(rng, n);
         ILC_EXPECT_NEAR_REL(g.filter(u), G * u, 1e-12);
         ILC_EXPECT_NEAR_REL(g.filter_adjoint(u), G.transpose() * u, 1e-12);
-        // Lower-triangular Toeplitz with the Markov parameters in the first column.
-        EXPECT_TRUE(G.isLowerTriangular());
-        ILC_EXPECT_NEAR_REL(G.col(0), g.markov(n), 0.0);
-        for (Eigen::Index i = 1; i < n; ++i) EXPECT_EQ(G(i, 1 % n), G(i - 1, 0)) << i;
+        // Lower-triangular Toeplitz with h_0 on the diagonal: against the impulse response run
+        // through the difference equation in long double, laid out by loops.
+        const Vector h = testing::impulse_response(g.num(), g.den(), n);
+        ILC_EXPECT_NEAR_REL(G, testing::toeplitz_by_loops(h), 1e-13);
+        ILC_EXPECT_NEAR_REL(g.markov(n), h, 1e-13);
       }
     }
   }

@@ -2,12 +2,12 @@
 // and seeded random systems for sweeps.
 #pragma once
 
-#include "ilc/ilc.hpp"
-
 #include <gtest/gtest.h>
 
 #include <random>
 #include <sstream>
+
+#include "ilc/ilc.hpp"
 
 namespace ilc::testing {
 
@@ -19,9 +19,9 @@ inline double relative_error(const Matrix& a, const Matrix& b, double floor = 1e
 inline ::testing::AssertionResult near_relative(const Matrix& actual, const Matrix& expected,
                                                 double tol) {
   if (actual.rows() != expected.rows() || actual.cols() != expected.cols()) {
-    return ::testing::AssertionFailure() << "sizes differ: " << actual.rows() << "x"
-                                         << actual.cols() << " vs " << expected.rows() << "x"
-                                         << expected.cols();
+    return ::testing::AssertionFailure()
+           << "sizes differ: " << actual.rows() << "x" << actual.cols() << " vs " << expected.rows()
+           << "x" << expected.cols();
   }
   const double err = relative_error(actual, expected);
   if (err <= tol) return ::testing::AssertionSuccess();
@@ -86,17 +86,45 @@ inline Vector random_vector(std::mt19937_64& rng, Eigen::Index n, double scale =
   return v;
 }
 
-/// The paper's model (19) for motors 1 and 2: G = 0.1 q^-1 / (1 - 0.9 q^-1).
-inline TransferFunction paper_model() { return TransferFunction({0.0, 0.1}, {1.0, -0.9}); }
+/// The paper's model (19) for motors 1 and 2 (ilc/paper.hpp).
+inline TransferFunction paper_model() { return paper::motor_model(1); }
 
-/// The design of Section V-C: zeta = 1e3, W_u^-1 = H H^T with H a 2nd-order Butterworth at
-/// 0.2, Delta_G = 0.5 I.
-inline LqWeights paper_weights() {
-  LqWeights w;
-  w.zeta = 1e3;
-  w.H = butterworth(2, 0.2);
-  w.delta_g = 0.5;
-  return w;
+/// The LQ weights of Section V-C (ilc/paper.hpp).
+inline LqWeights paper_weights() { return paper::lq_weights(); }
+
+// ---------------------------------------------------------------------------------------------
+// Independent references: built by loops from the definitions, sharing no code with the
+// library's lifting, filtering or Markov parameters.
+
+/// The impulse response h(0..n-1) of sum_i b_i q^-i / sum_i a_i q^-i by running the difference
+/// equation a_0 h(t) = b_t - sum_{i>=1} a_i h(t-i) on a unit impulse.
+inline Vector impulse_response(const std::vector<double>& b, const std::vector<double>& a,
+                               Eigen::Index n) {
+  Vector h = Vector::Zero(n);
+  for (Eigen::Index t = 0; t < n; ++t) {
+    long double acc = static_cast<std::size_t>(t) < b.size() ? b[static_cast<std::size_t>(t)] : 0.0;
+    for (std::size_t i = 1; i < a.size() && static_cast<Eigen::Index>(i) <= t; ++i)
+      acc -= static_cast<long double>(a[i]) * h[t - static_cast<Eigen::Index>(i)];
+    h[t] = static_cast<double>(acc / a[0]);
+  }
+  return h;
+}
+
+/// The n x n lower-triangular Toeplitz matrix T(i, j) = h(i - j) for i >= j, by loops.
+inline Matrix toeplitz_by_loops(const Vector& h) {
+  const Eigen::Index n = h.size();
+  Matrix T = Matrix::Zero(n, n);
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (Eigen::Index j = 0; j <= i; ++j) T(i, j) = h[i - j];
+  return T;
+}
+
+/// The lifted L = gain q^shift: (L e)(t) = gain e(t + shift), zero outside 0..n-1, by loops.
+inline Matrix shift_by_loops(double gain, int shift, Eigen::Index n) {
+  Matrix L = Matrix::Zero(n, n);
+  for (Eigen::Index t = 0; t < n; ++t)
+    if (t + shift >= 0 && t + shift < n) L(t, t + shift) = gain;
+  return L;
 }
 
 }  // namespace ilc::testing

@@ -107,8 +107,8 @@ struct KalmanOptions {
   double r_n = 5e-5;
   double r_delta_d = 1e-6;
   double kappa = 0.99;  ///< fixed rule only
-  /// Throws InvalidArgument naming the parameter (p0 <= 0, r_n <= 0, r_delta_d < 0, kappa
-  /// outside (0, 1], non-finite).
+  /// @throws InvalidArgument naming the parameter (p0 <= 0, r_n <= 0, r_delta_d < 0, kappa
+  ///         outside (0, 1], non-finite): "r_n -1 must be a finite variance > 0".
   void validate() const;
 };
 
@@ -120,6 +120,7 @@ struct KalmanOptions {
 ///   p_{k+1}     = p_k r_n / (p_k + r_n) + r_Delta,k
 class KalmanIlc final : public LearningAlgorithm {
  public:
+  /// @throws InvalidArgument when lq is null or the options are invalid.
   KalmanIlc(LqOperatorPtr lq, KalmanOptions options);
   std::string_view name() const override;
   Eigen::Index samples() const override;
@@ -140,6 +141,8 @@ class KalmanIlc final : public LearningAlgorithm {
 /// Dense only; O(n^3) per trial.
 class FullCovarianceIlc final : public LearningAlgorithm {
  public:
+  /// @throws InvalidArgument when lq is null, a matrix is not n x n and finite, not symmetric,
+  ///         or R_n is not positive definite.
   FullCovarianceIlc(LqOperatorPtr lq, Matrix P0, Matrix R_n, Matrix R_delta_d);
   std::string_view name() const override { return "full_covariance"; }
   Eigen::Index samples() const override;
@@ -156,6 +159,7 @@ class FullCovarianceIlc final : public LearningAlgorithm {
 /// The traditional ILC (14): u_{k+1} = Q (u_k + L e_k), e_k = -y_k.
 class TraditionalIlc final : public LearningAlgorithm {
  public:
+  /// @throws InvalidArgument when Q or L is null or their lengths differ.
   TraditionalIlc(SignalOperatorPtr Q, SignalOperatorPtr L);
   std::string_view name() const override { return "traditional"; }
   Eigen::Index samples() const override;

@@ -29,7 +29,7 @@ struct LqWeights {
 
   /// Filter-based: no explicit matrix given, so the O(n) backend applies.
   bool filter_based() const { return !W_z && !W_u_inv && !Delta_G; }
-  /// Throws InvalidArgument naming the bad parameter (zeta <= 0, non-finite, wrong size, ...).
+  /// @throws InvalidArgument naming the bad parameter (zeta <= 0, non-finite, wrong size, ...).
   void validate(Eigen::Index n) const;
 };
 

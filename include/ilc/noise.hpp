@@ -4,15 +4,15 @@
 // trial is the noise n_k of (1).
 #pragma once
 
-#include "ilc/types.hpp"
-
 #include <vector>
+
+#include "ilc/types.hpp"
 
 namespace ilc {
 
 struct NoiseEstimate {
-  double r_n = 0.0;    ///< the estimated variance of n_k(t)
-  long degrees = 0;    ///< degrees of freedom of the estimate, n (m - 1)
+  double r_n = 0.0;  ///< the estimated variance of n_k(t)
+  long degrees = 0;  ///< degrees of freedom of the estimate, n (m - 1)
   /// Relative standard deviation of the estimate for white Gaussian noise, sqrt(2 / degrees).
   double relative_std = 0.0;
 };

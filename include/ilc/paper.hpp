@@ -10,12 +10,12 @@
 
 namespace ilc::paper {
 
-inline constexpr double p0 = 1e4;           ///< p_0
-inline constexpr double zeta = 1e3;         ///< W_z = zeta I
-inline constexpr double r_delta_d = 1e-6;   ///< r_Delta_d
-inline constexpr double r_n = 5e-5;         ///< r_n
-inline constexpr double delta_g = 0.5;      ///< Delta_G = 0.5 I
-inline constexpr int filter_order = 2;      ///< H: Butterworth of order 2 ...
+inline constexpr double p0 = 1e4;             ///< p_0
+inline constexpr double zeta = 1e3;           ///< W_z = zeta I
+inline constexpr double r_delta_d = 1e-6;     ///< r_Delta_d
+inline constexpr double r_n = 5e-5;           ///< r_n
+inline constexpr double delta_g = 0.5;        ///< Delta_G = 0.5 I
+inline constexpr int filter_order = 2;        ///< H: Butterworth of order 2 ...
 inline constexpr double filter_cutoff = 0.2;  ///< ... at 0.2 of the Nyquist frequency
 inline constexpr double fixed_kappa = 0.99;   ///< the fixed-gain comparison (Section V-D)
 inline constexpr double l_gain = 0.9;         ///< L(q) = 0.9 q^4 in (14)
@@ -23,7 +23,8 @@ inline constexpr int l_shift = 4;
 inline constexpr double kappa_infinity_stated = 0.10;  ///< kappa_inf as Section V-C states it
 
 /// Model (19) of motor `motor` (1, 2 or 3): 0.1 q^-1 / (1 - 0.9 q^-1) for motors 1 and 2,
-/// 0.13 q^-1 / (1 - 0.87 q^-1) for motor 3. Throws InvalidArgument for another motor.
+/// 0.13 q^-1 / (1 - 0.87 q^-1) for motor 3.
+/// @throws InvalidArgument "motor 4 must be 1, 2 or 3".
 TransferFunction motor_model(int motor);
 
 /// The Butterworth filter H of Section V-C (W_u^-1 = H H^T), also the Q filter of (14).

@@ -5,19 +5,19 @@
 //   y_k = z_k + n_k,            n_k(t) ~ N(0, r_n) white
 #pragma once
 
-#include "ilc/algorithms.hpp"
-
 #include <cstdint>
 #include <vector>
+
+#include "ilc/algorithms.hpp"
 
 namespace ilc {
 
 struct SimulationOptions {
   int trials = 10;
-  Vector disturbance;       ///< d_0 (length n); zero when empty
-  Vector reference;         ///< r (length n); none when empty
-  double r_delta_d = 0.0;   ///< true variance of Delta_d,k(t)
-  double r_n = 0.0;         ///< true variance of n_k(t)
+  Vector disturbance;      ///< d_0 (length n); zero when empty
+  Vector reference;        ///< r (length n); none when empty
+  double r_delta_d = 0.0;  ///< true variance of Delta_d,k(t)
+  double r_n = 0.0;        ///< true variance of n_k(t)
   std::uint64_t seed = 1;
 };
 
@@ -29,6 +29,8 @@ struct TrialRecord {
 };
 
 /// Runs options.trials trials from algorithm.initial_state() against the plant G0.
+/// @throws InvalidArgument when trials < 0, a true variance is not a finite variance >= 0, the
+///         disturbance or reference does not have n finite samples.
 std::vector<TrialRecord> simulate(const LearningAlgorithm& algorithm, const TransferFunction& G0,
                                   const SimulationOptions& options);
 

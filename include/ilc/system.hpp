@@ -1,9 +1,9 @@
 // Discrete-time SISO LTI systems G(q) = B(q^-1) / A(q^-1).
 #pragma once
 
-#include "ilc/types.hpp"
-
 #include <vector>
+
+#include "ilc/types.hpp"
 
 namespace ilc {
 
@@ -24,17 +24,19 @@ struct StateSpace {
 /// first n Markov parameters g(0), ..., g(n-1) in its first column: (G u)(t) = sum_j g(t-j) u(j).
 class TransferFunction {
  public:
-  /// Throws InvalidArgument when num or den is empty, a coefficient is not finite, or a0 = 0.
+  /// @throws InvalidArgument when num or den is empty, a coefficient is not finite, or a0 = 0.
   TransferFunction(std::vector<double> num, std::vector<double> den);
 
   /// G(q) = gain (a static gain).
+  /// @throws InvalidArgument when g is not finite.
   static TransferFunction gain(double g);
 
   const std::vector<double>& num() const { return num_; }
   const std::vector<double>& den() const { return den_; }
   /// max(nb, na): the dimension of the state-space realisation.
   int order() const;
-  /// G(1), the static gain. Throws if A(1) = 0.
+  /// G(1), the static gain.
+  /// @throws InvalidArgument when A(1) = 0 (a pole at q = 1).
   double dc_gain() const;
 
   /// y = G u over the trial, zero initial state: the product with the lifted matrix, in O(n).
@@ -42,7 +44,7 @@ class TransferFunction {
   /// y = G^T u: the adjoint (time-reversed, anti-causal) filter, y = J G J u with J the
   /// exchange matrix, in O(n).
   Vector filter_adjoint(const Vector& u) const;
-  /// g(0), ..., g(n-1).
+  /// g(0), ..., g(n-1). None of the functions below throws (n >= 0).
   Vector markov(Eigen::Index n) const;
   /// The lifted lower-triangular Toeplitz matrix over n samples.
   Matrix lifted(Eigen::Index n) const;
