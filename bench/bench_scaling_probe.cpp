@@ -13,9 +13,6 @@
 // that temporaries are reused instead of being page-faulted in again every trial. Before the step
 // became allocation-free (commit 30d0b54) this made the difference between 68 ms and 20 ms at
 // n = 1e6 on the VM of docs/structured-backend.md; now the two modes agree.
-#include "designs.hpp"
-#include "ilc/ilc.hpp"
-
 #include <malloc.h>
 #include <sys/resource.h>
 
@@ -28,6 +25,9 @@
 #include <fstream>
 #include <string>
 #include <vector>
+
+#include "designs.hpp"
+#include "ilc/ilc.hpp"
 
 namespace {
 
@@ -56,7 +56,9 @@ double wall_seconds() {
 
 using bench::Design;
 
-Design make_design(const std::string& name) { return name == "heavy" ? bench::heavy() : bench::paper(); }
+Design make_design(const std::string& name) {
+  return name == "heavy" ? bench::heavy() : bench::paper();
+}
 
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
@@ -88,12 +90,13 @@ int main(int argc, char** argv) {
 
   const ilc::KalmanIlc ilc(lq, ilc::paper::kalman_options());
   ilc::LearningState state = ilc.initial_state();
+  ilc::StepWorkspace workspace;  // lent from step to step: the step allocates nothing
   ilc::Vector y(n);
   for (Eigen::Index t = 0; t < n; ++t) y[t] = std::sin(0.001 * static_cast<double>(t)) + 0.1;
   std::vector<double> cpu, wall;
   for (int k = 0; k < steps; ++k) {
     const double c1 = thread_cpu_seconds(), w1 = wall_seconds();
-    const ilc::TrialReport r = ilc.step(state, y);
+    const ilc::TrialReport r = ilc.step(state, y, nullptr, workspace);
     cpu.push_back(thread_cpu_seconds() - c1);
     wall.push_back(wall_seconds() - w1);
     if (!std::isfinite(*r.kappa)) return 1;

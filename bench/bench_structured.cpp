@@ -4,11 +4,11 @@
 // Two designs: the paper's (G order 1, H 2nd-order Butterworth: F of order 3) and a heavy one
 // (G order 4 lightly damped, H 4th-order Butterworth: F of order 8). The dense backend is in
 // bench_dense.cpp.
-#include "designs.hpp"
-
 #include <benchmark/benchmark.h>
 
 #include <cmath>
+
+#include "designs.hpp"
 
 namespace {
 
@@ -31,7 +31,9 @@ void BM_StructuredStep(benchmark::State& state) {
   const ilc::KalmanIlc ilc(ilc::make_structured_lq(d.G, d.w, n), ilc::paper::kalman_options());
   ilc::LearningState s = ilc.initial_state();
   const ilc::Vector y = ilc::Vector::Random(n);
-  for (auto _ : state) benchmark::DoNotOptimize(ilc.step(s, y));  // the state keeps learning
+  ilc::StepWorkspace ws;  // lent from step to step, as a controller would: no allocation
+  for (auto _ : state)
+    benchmark::DoNotOptimize(ilc.step(s, y, nullptr, ws));  // the state keeps learning
   state.SetComplexityN(n);
 }
 

@@ -20,6 +20,7 @@ std::vector<TrialRecord> simulate(const LearningAlgorithm& algorithm, const Tran
   const double sn = std::sqrt(o.r_n), sd = std::sqrt(o.r_delta_d);
 
   LearningState state = algorithm.initial_state();
+  StepWorkspace workspace;
   std::vector<TrialRecord> records;
   records.reserve(static_cast<std::size_t>(o.trials));
   Vector y(n);
@@ -31,7 +32,7 @@ std::vector<TrialRecord> simulate(const LearningAlgorithm& algorithm, const Tran
     TrialRecord rec;
     rec.true_norm_inf = z.lpNorm<Eigen::Infinity>();
     rec.true_norm_2 = z.norm();
-    rec.report = algorithm.step(state, y);
+    rec.report = algorithm.step(state, y, nullptr, workspace);
     records.push_back(rec);
     for (Eigen::Index t = 0; t < n; ++t) d[t] += sd * gauss(rng);  // (2)
   }
