@@ -8,9 +8,8 @@ std::vector<TrialRecord> simulate(const LearningAlgorithm& algorithm, const Tran
                                   const SimulationOptions& o) {
   const Eigen::Index n = algorithm.samples();
   require(o.trials >= 0, "trials", o.trials, ">= 0");
-  require(std::isfinite(o.r_n) && o.r_n >= 0.0, "true r_n", o.r_n, "a finite variance >= 0");
-  require(std::isfinite(o.r_delta_d) && o.r_delta_d >= 0.0, "true r_delta_d", o.r_delta_d,
-          "a finite variance >= 0");
+  require_non_negative(o.r_n, "true r_n", "variance");
+  require_non_negative(o.r_delta_d, "true r_delta_d", "variance");
   Vector d = o.disturbance.size() ? o.disturbance : Vector::Zero(n);
   require_signal(d, n, "disturbance");
   const bool tracking = o.reference.size() != 0;
@@ -21,6 +20,7 @@ std::vector<TrialRecord> simulate(const LearningAlgorithm& algorithm, const Tran
   const double sn = std::sqrt(o.r_n), sd = std::sqrt(o.r_delta_d);
 
   LearningState state = algorithm.initial_state();
+  StepWorkspace workspace;
   std::vector<TrialRecord> records;
   records.reserve(static_cast<std::size_t>(o.trials));
   Vector y(n);
@@ -32,7 +32,7 @@ std::vector<TrialRecord> simulate(const LearningAlgorithm& algorithm, const Tran
     TrialRecord rec;
     rec.true_norm_inf = z.lpNorm<Eigen::Infinity>();
     rec.true_norm_2 = z.norm();
-    rec.report = algorithm.step(state, y);
+    rec.report = algorithm.step(state, y, nullptr, workspace);
     records.push_back(rec);
     for (Eigen::Index t = 0; t < n; ++t) d[t] += sd * gauss(rng);  // (2)
   }
