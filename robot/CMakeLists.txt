@@ -1,6 +1,50 @@
 # The MuJoCo robot experiment (Section V of the paper in simulation): library ilc_robot,
-# executable ilc_experiment, tests ilc_robot_tests.
+# executable ilc-experiment (target ilc_experiment), tests ilc_robot_tests.
 find_package(mujoco CONFIG REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+
+# The Python that draws the figures: the first candidate that imports matplotlib and numpy.
+# find_package(Python3) alone may pick a python3 earlier on PATH (pyenv, a venv) without them,
+# so every python3 found is tried: Python3_EXECUTABLE, then each python3 / python3.N on PATH and
+# in the system directories. Set ILC_PYTHON to choose one; empty when none has them (the
+# experiment then writes everything but the PNGs and says how to draw them).
+if(NOT DEFINED CACHE{ILC_PYTHON})
+  find_package(Python3 COMPONENTS Interpreter QUIET)
+  set(ILC_PYTHON_CANDIDATES "")
+  if(Python3_EXECUTABLE)
+    list(APPEND ILC_PYTHON_CANDIDATES "${Python3_EXECUTABLE}")
+  endif()
+  foreach(name python3 python3.13 python3.12 python3.11 python3.10 python3.9)
+    foreach(where PATH SYSTEM)
+      unset(ILC_PYTHON_PROBE)
+      if(where STREQUAL "PATH")
+        find_program(ILC_PYTHON_PROBE NAMES ${name} NO_CACHE)
+      else()
+        find_program(ILC_PYTHON_PROBE NAMES ${name} HINTS /usr/bin /usr/local/bin NO_DEFAULT_PATH NO_CACHE)
+      endif()
+      if(ILC_PYTHON_PROBE)
+        list(APPEND ILC_PYTHON_CANDIDATES "${ILC_PYTHON_PROBE}")
+      endif()
+    endforeach()
+  endforeach()
+  list(REMOVE_DUPLICATES ILC_PYTHON_CANDIDATES)
+  set(ILC_PYTHON_FOUND "")
+  foreach(candidate IN LISTS ILC_PYTHON_CANDIDATES)
+    execute_process(COMMAND "${candidate}" -c "import matplotlib, numpy"
+      RESULT_VARIABLE ILC_PYTHON_RC OUTPUT_QUIET ERROR_QUIET TIMEOUT 60)
+    if(ILC_PYTHON_RC EQUAL 0)
+      set(ILC_PYTHON_FOUND "${candidate}")
+      break()
+    endif()
+  endforeach()
+  set(ILC_PYTHON "${ILC_PYTHON_FOUND}" CACHE FILEPATH
+    "Python interpreter with matplotlib and numpy for the experiment's figures (empty: none)")
+  if(ILC_PYTHON)
+    message(STATUS "ilc-experiment figures: ${ILC_PYTHON} (imports matplotlib and numpy)")
+  else()
+    message(STATUS "ilc-experiment figures: no python3 with matplotlib and numpy among: ${ILC_PYTHON_CANDIDATES}")
+  endif()
+endif()
 # Debian's libmujoco-dev 2.2.2 lists /usr/include/libqhull_r/ among the target's include
 # directories without depending on libqhull-dev; CMake refuses a missing directory, and the
 # public MuJoCo headers do not need it. Keep only the directories that exist.
@@ -39,16 +83,21 @@ target_include_directories(ilc_robot
   PRIVATE ${ILC_ROBOT_GENERATED})
 target_link_libraries(ilc_robot PUBLIC ilc::ilc mujoco::mujoco Threads::Threads
   PRIVATE $<BUILD_INTERFACE:ilc_warnings>)
-target_compile_definitions(ilc_robot PRIVATE ILC_PYTHON="/usr/bin/python3")
+target_compile_definitions(ilc_robot PRIVATE ILC_PYTHON="${ILC_PYTHON}")
 
 add_executable(ilc_experiment apps/ilc_experiment.cpp)
-target_link_libraries(ilc_experiment PRIVATE ilc_robot ilc_warnings)
+set_target_properties(ilc_experiment PROPERTIES OUTPUT_NAME ilc-experiment)
+target_link_libraries(ilc_experiment PRIVATE ilc_robot CLI11::CLI11 ilc_warnings)
+include(GNUInstallDirs)
+install(TARGETS ilc_experiment RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 if(ILC_BUILD_TESTS)
   file(GLOB ILC_ROBOT_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_*.cpp)
   add_executable(ilc_robot_tests ${ILC_ROBOT_TEST_SOURCES})
   target_link_libraries(ilc_robot_tests PRIVATE ilc_robot GTest::gtest GTest::gtest_main ilc_warnings)
-  target_compile_definitions(ilc_robot_tests PRIVATE ILC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  target_compile_definitions(ilc_robot_tests PRIVATE ILC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    ILC_EXPERIMENT_EXE="$<TARGET_FILE:ilc_experiment>")
+  add_dependencies(ilc_robot_tests ilc_experiment)
   include(GoogleTest)
   gtest_discover_tests(ilc_robot_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 endif()

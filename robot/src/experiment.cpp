@@ -1,30 +1,91 @@
 #include "ilc/robot/experiment.hpp"
 
-#include "ilc/robot/path.hpp"
-#include "ilc/robot/simulator.hpp"
-
-#include <ilc/algorithms.hpp>
-#include <ilc/butterworth.hpp>
-#include <ilc/lq.hpp>
-#include <ilc/operators.hpp>
-
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <exception>
+#include <ilc/algorithms.hpp>
+#include <ilc/butterworth.hpp>
+#include <ilc/design.hpp>
+#include <ilc/lq.hpp>
+#include <ilc/noise.hpp>
+#include <ilc/operators.hpp>
+#include <ilc/paper.hpp>
+#include <iomanip>
 #include <limits>
 #include <memory>
 #include <mutex>
 #include <numbers>
 #include <sstream>
+#include <stdexcept>
 #include <thread>
+
+#include "ilc/robot/path.hpp"
+#include "ilc/robot/simulator.hpp"
 
 namespace ilc::robot {
 
 void ExperimentOptions::validate() const {
   require(iterations >= 1 && iterations <= 1000, "iterations", iterations, "in 1..1000");
   if (out_dir.empty()) throw InvalidArgument("output directory must not be empty");
+  if (designs.empty()) throw InvalidArgument("designs: at least one of paper, procedure expected");
+  if (algorithms.empty()) throw InvalidArgument("algorithms: at least one algorithm expected");
+  require(noise_trials >= 2 && noise_trials <= 100, "noise trials", noise_trials, "in 2..100");
+  const DesignOverrides& o = overrides;
+  auto positive = [](const std::optional<double>& v, const char* name) {
+    if (v) require(std::isfinite(*v) && *v > 0.0, name, *v, "a finite number > 0");
+  };
+  auto fraction = [](const std::optional<double>& v, const char* name, const char* expected) {
+    if (v) require(std::isfinite(*v) && *v > 0.0 && *v < 1.0, name, *v, expected);
+  };
+  positive(o.r_n, "r_n");
+  if (o.r_delta_d) {
+    require(std::isfinite(*o.r_delta_d) && *o.r_delta_d > 0.0, "r_delta_d", *o.r_delta_d,
+            "a finite number > 0");
+  }
+  positive(o.zeta, "zeta");
+  positive(o.delta_g, "delta_g");
+  positive(o.p0, "p0");
+  fraction(o.cutoff, "cutoff", "in (0, 1) as a fraction of Nyquist");
+  fraction(o.q_cutoff, "q_cutoff", "in (0, 1) as a fraction of Nyquist");
+  fraction(o.kappa_inf, "kappa_inf", "in (0, 1)");
+  if (o.kappa)
+    require(std::isfinite(*o.kappa) && *o.kappa > 0.0 && *o.kappa <= 1.0, "kappa", *o.kappa,
+            "in (0, 1]");
+  if (o.l_gain)
+    require(std::isfinite(*o.l_gain) && *o.l_gain > 0.0, "l_gain", *o.l_gain,
+            "a finite number > 0");
+  if (o.l_shift)
+    require(*o.l_shift >= 0 && *o.l_shift <= 1000, "l_shift", *o.l_shift, "in 0..1000");
+  if (encoder_noise) {
+    require(std::isfinite(*encoder_noise) && *encoder_noise >= 0.0, "encoder noise", *encoder_noise,
+            "a finite number >= 0 rad");
+  }
+}
+
+std::string design_name(DesignKind d) { return d == DesignKind::paper ? "paper" : "procedure"; }
+
+const AxisDesign& DesignValues::axis(const std::string& experiment, int motor) const {
+  for (const AxisDesign& a : axes) {
+    if (a.experiment == experiment && a.motor == motor) return a;
+  }
+  throw std::out_of_range("design " + name + " has no values for " + experiment + " motor " +
+                          std::to_string(motor));
+}
+
+std::vector<Algorithm> all_algorithms() {
+  return {Algorithm::adaptive, Algorithm::fixed_gain, Algorithm::traditional,
+          Algorithm::adaptive_large_r_delta_d, Algorithm::fixed_gain_alone};
+}
+
+Algorithm algorithm_from_name(const std::string& name) {
+  for (Algorithm a : all_algorithms()) {
+    if (algorithm_name(a) == name) return a;
+  }
+  throw InvalidArgument("algorithm '" + name +
+                        "' unknown: expected adaptive, fixed_gain, traditional, adaptive_large_rdd "
+                        "or fixed_gain_alone");
 }
 
 std::vector<ExperimentCase> paper_experiments() {
@@ -33,22 +94,21 @@ std::vector<ExperimentCase> paper_experiments() {
 
 std::string algorithm_name(Algorithm a) {
   switch (a) {
-    case Algorithm::adaptive: return "adaptive";
-    case Algorithm::fixed_gain: return "fixed_gain";
-    case Algorithm::traditional: return "traditional";
-    case Algorithm::adaptive_large_r_delta_d: return "adaptive_large_rdd";
-    case Algorithm::fixed_gain_alone: return "fixed_gain_alone";
+    case Algorithm::adaptive:
+      return "adaptive";
+    case Algorithm::fixed_gain:
+      return "fixed_gain";
+    case Algorithm::traditional:
+      return "traditional";
+    case Algorithm::adaptive_large_r_delta_d:
+      return "adaptive_large_rdd";
+    case Algorithm::fixed_gain_alone:
+      return "fixed_gain_alone";
   }
   return "unknown";
 }
 
 namespace {
-
-constexpr std::array<Algorithm, 4> kAlgorithms = {Algorithm::adaptive, Algorithm::fixed_gain,
-                                                  Algorithm::traditional,
-                                                  Algorithm::adaptive_large_r_delta_d};
-constexpr int kIdentificationSamples = 1500;
-constexpr double kIdentificationAmplitude = 0.2;  // rad (motor), about 1.7 mrad on the arm
 
 // splitmix64: independent, reproducible seeds per (run seed, experiment, trial).
 std::uint64_t mix(std::uint64_t x) {
@@ -61,19 +121,21 @@ std::uint64_t seed_for(std::uint64_t seed, int experiment, int trial) {
   return mix(mix(seed) ^ mix(static_cast<std::uint64_t>(experiment) * 1000003ULL +
                              static_cast<std::uint64_t>(trial)));
 }
+// Trial numbers of the seeds: learning trials use k itself, the others start here.
+constexpr int kNoiseTrialSeeds = 3000;
+constexpr int kIdentificationNoiseSeeds = 1000;
+constexpr int kIdentificationInputSeeds = 2000;
 
 // Everything one experiment needs, shared read-only by the runs once built.
 struct Prepared {
   ExperimentCase spec;
   Vector3 q0;
   MotorReference reference;
-  std::array<LqOperatorPtr, kAxes> lq;
-  std::array<TransferFunction, kAxes> design_model{TransferFunction::gain(1.0),
-                                                   TransferFunction::gain(1.0),
-                                                   TransferFunction::gain(1.0)};
+  std::array<TransferFunction, kAxes> design_model{
+      TransferFunction::gain(1.0), TransferFunction::gain(1.0), TransferFunction::gain(1.0)};
   CaseInfo info;
   std::vector<IdentifiedModel> models;
-  std::string backend;
+  std::array<NoiseEstimate, kAxes> noise{};  ///< from repeated trials (procedure design only)
 };
 
 struct Progress {
@@ -94,22 +156,25 @@ struct Progress {
 
 double norm_inf(const Vector& v) { return v.size() ? v.cwiseAbs().maxCoeff() : 0.0; }
 
-// One experiment: reference, initial state, identification trials and the LQ designs.
+// One experiment: reference, initial state, identification trials and, when `noise_trials` > 0,
+// repeated trials with u = 0 for the trial-to-trial variance r_n (Algorithm 1, step 2).
 Prepared prepare(const RobotModel& robot, const ExperimentCase& spec, int index,
-                 const ExperimentOptions& options, const ServoDesign& servo,
-                 const EncoderSpec& encoder, Progress& progress) {
+                 const ExperimentOptions& options, const IdentificationSettings& id,
+                 const ServoDesign& servo, const EncoderSpec& encoder, int noise_trials,
+                 Progress& progress) {
   Prepared p;
   p.spec = spec;
   DataPtr scratch = make_data(robot);
   const Vector3 p1(spec.p1[0], spec.p1[1], spec.p1[2]);
   // Start from the elbow-up configuration of the arm (lower arm tilted forward).
-  p.q0 = inverse_kinematics(robot, scratch.get(), p1, Vector3(std::atan2(p1.y(), p1.x()), 0.3, 0.0));
+  p.q0 =
+      inverse_kinematics(robot, scratch.get(), p1, Vector3(std::atan2(p1.y(), p1.x()), 0.3, 0.0));
   PathMotion motion;
   motion.p1 = p1;
   motion.speed = spec.speed;
   motion.sample_time = servo.sample_time;
-  p.reference = motor_reference(robot, scratch.get(),
-                                make_reference(robot, scratch.get(), PlanarPath::fig4(), motion, p.q0));
+  p.reference = motor_reference(
+      robot, scratch.get(), make_reference(robot, scratch.get(), PlanarPath::fig4(), motion, p.q0));
   const Eigen::Index n = p.reference.samples();
 
   CaseInfo& info = p.info;
@@ -125,7 +190,8 @@ Prepared prepare(const RobotModel& robot, const ExperimentCase& spec, int index,
     const double jm = a.rotor_inertia * a.gear_ratio * a.gear_ratio;
     info.q0[ii] = p.q0[i];
     info.link_inertia[ii] = jl;
-    info.resonance_hz[ii] = std::sqrt(a.stiffness * (1.0 / jl + 1.0 / jm)) / (2.0 * std::numbers::pi);
+    info.resonance_hz[ii] =
+        std::sqrt(a.stiffness * (1.0 / jl + 1.0 / jm)) / (2.0 * std::numbers::pi);
     info.antiresonance_hz[ii] = std::sqrt(a.stiffness / jl) / (2.0 * std::numbers::pi);
     info.max_motor_speed[ii] = p.reference.omega.row(i).cwiseAbs().maxCoeff();
     info.max_ff_torque[ii] = p.reference.torque.row(i).cwiseAbs().maxCoeff();
@@ -135,62 +201,169 @@ Prepared prepare(const RobotModel& robot, const ExperimentCase& spec, int index,
   // other two hold, at the experiment's start pose.
   ArmSimulator sim(robot, servo, encoder);
   sim.set_initial_pose(p.q0);
-  const MotorReference hold = motor_reference(
-      robot, scratch.get(),
-      hold_reference(robot, scratch.get(), p.q0, kIdentificationSamples, servo.sample_time));
+  const MotorReference hold =
+      motor_reference(robot, scratch.get(),
+                      hold_reference(robot, scratch.get(), p.q0, id.samples, servo.sample_time));
   for (int i = 0; i < kAxes; ++i) {
+    const auto ii = static_cast<std::size_t>(i);
     std::array<Vector, kAxes> u;
-    u[static_cast<std::size_t>(i)] =
-        random_steps(kIdentificationSamples, kIdentificationAmplitude, 5, 60, 25,
-                     seed_for(options.seed, index, 2000 + i));
-    const TrialOutput out = sim.run(hold, u, seed_for(options.seed, index, 1000 + i));
+    u[ii] = random_steps(id.samples, id.amplitude, id.min_hold, id.max_hold, id.rest,
+                         seed_for(options.seed, index, kIdentificationInputSeeds + i));
+    const TrialOutput out =
+        sim.run(hold, u, seed_for(options.seed, index, kIdentificationNoiseSeeds + i));
     IdentifiedModel m;
     m.experiment = spec.name;
     m.motor = i + 1;
-    m.model = fit_first_order(u[static_cast<std::size_t>(i)], out.measured[static_cast<std::size_t>(i)]);
+    m.model = fit_first_order(u[ii], out.measured[ii]);
     m.paper = paper_model(i + 1);
     p.models.push_back(m);
+    p.design_model[ii] = (options.paper_models ? m.paper : m.model).transfer_function();
     progress.tick(spec.name + " identification motor " + std::to_string(i + 1));
   }
 
-  // The LQ designs of Section V-C, one per motor.
-  LqWeights w;
-  w.zeta = 1e3;
-  w.H = butterworth(2, 0.2);
-  w.delta_g = 0.5;
-  for (int i = 0; i < kAxes; ++i) {
-    const auto ii = static_cast<std::size_t>(i);
-    const FirstOrderModel& g = options.paper_models ? p.models[ii].paper : p.models[ii].model;
-    p.design_model[ii] = g.transfer_function();
-    p.lq[ii] = make_lq(p.design_model[ii], w, n, Backend::automatic);
+  // The trial-to-trial variance: the path's reference with u = 0, repeated with fresh noise.
+  if (noise_trials > 0) {
+    std::array<std::vector<Vector>, kAxes> trials;
+    for (int j = 0; j < noise_trials; ++j) {
+      const TrialOutput out =
+          sim.run(p.reference, {}, seed_for(options.seed, index, kNoiseTrialSeeds + j));
+      for (int i = 0; i < kAxes; ++i)
+        trials[static_cast<std::size_t>(i)].push_back(out.measured[static_cast<std::size_t>(i)]);
+      progress.tick(spec.name + " repeated trial " + std::to_string(j + 1) + " for r_n");
+    }
+    for (int i = 0; i < kAxes; ++i) {
+      p.noise[static_cast<std::size_t>(i)] =
+          estimate_noise_variance(trials[static_cast<std::size_t>(i)]);
+    }
   }
-  p.backend = p.lq[0]->backend() == Backend::structured ? "structured" : "dense";
   return p;
 }
 
-std::unique_ptr<LearningAlgorithm> make_algorithm(Algorithm a, const Prepared& p, int motor) {
-  const auto ii = static_cast<std::size_t>(motor);
-  KalmanOptions k;  // p0 = 1e4, r_n = 5e-5, r_delta_d = 1e-6: Section V-C
+// The design values before the per-axis variances: the paper's, then the user's.
+DesignValues base_design(DesignKind kind, const DesignOverrides& o) {
+  DesignValues d;
+  d.name = design_name(kind);
+  d.p0 = o.p0.value_or(paper::p0);
+  d.zeta = o.zeta.value_or(paper::zeta);
+  d.filter_order = paper::filter_order;
+  d.cutoff = o.cutoff.value_or(paper::filter_cutoff);
+  d.delta_g = o.delta_g.value_or(paper::delta_g);
+  d.kappa = o.kappa.value_or(paper::fixed_kappa);
+  d.kappa_inf_target = kind == DesignKind::procedure
+                           ? o.kappa_inf.value_or(paper::kappa_infinity_stated)
+                           : std::numeric_limits<double>::quiet_NaN();
+  d.l_gain = o.l_gain.value_or(paper::l_gain);
+  d.l_shift = o.l_shift.value_or(paper::l_shift);
+  d.q_cutoff = o.q_cutoff.value_or(paper::filter_cutoff);
+  return d;
+}
+
+// r_n and r_Delta_d per experiment and motor.
+void axis_designs(DesignValues& d, DesignKind kind, const DesignOverrides& o,
+                  const std::vector<Prepared>& prepared) {
+  std::ostringstream target;
+  target << d.kappa_inf_target;
+  if (o.r_n) {
+    d.r_n_source = "set on the command line";
+  } else if (kind == DesignKind::paper) {
+    d.r_n_source = "the paper's value (Section V-C)";
+  } else {
+    d.r_n_source =
+        "measured: trial-to-trial variance of repeated trials with u = 0 "
+        "(ilc::estimate_noise_variance)";
+  }
+  if (o.r_delta_d) {
+    d.r_delta_d_source = "set on the command line";
+  } else if (kind == DesignKind::paper) {
+    d.r_delta_d_source = "the paper's value (Section V-C)";
+  } else {
+    d.r_delta_d_source =
+        "r_n kappa_inf^2 / (1 - kappa_inf), the fixed point of the p recursion for kappa_inf = " +
+        target.str() + " (ilc::r_delta_d_for_kappa)";
+  }
+  for (const Prepared& p : prepared) {
+    for (int i = 0; i < kAxes; ++i) {
+      const NoiseEstimate& noise = p.noise[static_cast<std::size_t>(i)];
+      AxisDesign a;
+      a.experiment = p.spec.name;
+      a.motor = i + 1;
+      if (kind == DesignKind::procedure) {
+        a.r_n = o.r_n.value_or(noise.r_n);
+        if (!o.r_n) {
+          a.noise_degrees = noise.degrees;
+          a.noise_relative_std = noise.relative_std;
+        }
+        a.r_delta_d = o.r_delta_d.value_or(r_delta_d_for_kappa(a.r_n, d.kappa_inf_target));
+      } else {
+        a.r_n = o.r_n.value_or(paper::r_n);
+        a.r_delta_d = o.r_delta_d.value_or(paper::r_delta_d);
+      }
+      d.axes.push_back(a);
+    }
+  }
+}
+
+KalmanOptions kalman_for(Algorithm a, const DesignValues& d, const AxisDesign& ax) {
+  KalmanOptions k;
+  k.p0 = d.p0;
+  k.r_n = ax.r_n;
+  k.r_delta_d = ax.r_delta_d;
+  k.kappa = d.kappa;
   switch (a) {
     case Algorithm::adaptive:
       k.rule = GainRule::adaptive;
-      return std::make_unique<KalmanIlc>(p.lq[ii], k);
+      break;
     case Algorithm::fixed_gain:
     case Algorithm::fixed_gain_alone:
       k.rule = GainRule::fixed;
-      k.kappa = 0.99;
-      return std::make_unique<KalmanIlc>(p.lq[ii], k);
+      break;
     case Algorithm::adaptive_large_r_delta_d:
       k.rule = GainRule::adaptive;
-      k.r_delta_d = kLargeRDeltaD;
-      return std::make_unique<KalmanIlc>(p.lq[ii], k);
-    case Algorithm::traditional: {
-      const Eigen::Index n = p.reference.samples();
-      return std::make_unique<TraditionalIlc>(zero_phase_filter(butterworth(2, 0.2), n),
-                                              shifted_filter(0.9, 4, n));
-    }
+      k.r_delta_d = d.large_r_delta_d_factor * ax.r_delta_d;
+      break;
+    case Algorithm::traditional:
+      break;
   }
-  throw std::logic_error("unknown algorithm");
+  return k;
+}
+
+// Everything that determines the inputs and the reported numbers of one run: two runs with the
+// same signature give the same records, so designs that share them share the simulation.
+std::string run_signature(Algorithm a, int alone, const Prepared& p, const DesignValues& d) {
+  std::ostringstream s;
+  s << std::setprecision(17) << p.spec.name << '|' << algorithm_name(a) << '|' << alone << '|';
+  if (a == Algorithm::traditional) {
+    s << d.filter_order << ' ' << d.q_cutoff << ' ' << d.l_gain << ' ' << d.l_shift;
+    return s.str();
+  }
+  s << d.zeta << ' ' << d.filter_order << ' ' << d.cutoff << ' ' << d.delta_g << ' ' << d.p0;
+  if (a == Algorithm::fixed_gain || a == Algorithm::fixed_gain_alone) {
+    s << ' ' << d.kappa;  // the fixed rule uses neither r_n nor r_Delta_d (p stays p0)
+    return s.str();
+  }
+  for (int m = 1; m <= kAxes; ++m) {
+    const KalmanOptions k = kalman_for(a, d, d.axis(p.spec.name, m));
+    s << ' ' << k.r_n << ' ' << k.r_delta_d;
+  }
+  return s.str();
+}
+
+std::unique_ptr<LearningAlgorithm> make_algorithm(Algorithm a, const Prepared& p,
+                                                  const DesignValues& d, int motor) {
+  const Eigen::Index n = p.reference.samples();
+  if (a == Algorithm::traditional) {
+    return std::make_unique<TraditionalIlc>(
+        zero_phase_filter(butterworth(d.filter_order, d.q_cutoff), n),
+        shifted_filter(d.l_gain, d.l_shift, n));
+  }
+  LqWeights w;
+  w.zeta = d.zeta;
+  w.H = butterworth(d.filter_order, d.cutoff);
+  w.delta_g = d.delta_g;
+  LqOperatorPtr lq =
+      make_lq(p.design_model[static_cast<std::size_t>(motor)], w, n, Backend::automatic);
+  return std::make_unique<KalmanIlc>(std::move(lq),
+                                     kalman_for(a, d, d.axis(p.spec.name, motor + 1)));
 }
 
 struct RunOutput {
@@ -200,7 +373,7 @@ struct RunOutput {
 
 // One run of K trials; `alone` in 0..2 lets only that motor learn (its records only).
 RunOutput run_one(const RobotModel& robot, const Prepared& p, int index, Algorithm a, int alone,
-                  const ExperimentOptions& options, const ServoDesign& servo,
+                  const DesignValues& d, const ExperimentOptions& options, const ServoDesign& servo,
                   const EncoderSpec& encoder, Progress& progress) {
   ArmSimulator sim(robot, servo, encoder);
   sim.set_initial_pose(p.q0);
@@ -208,7 +381,7 @@ RunOutput run_one(const RobotModel& robot, const Prepared& p, int index, Algorit
   std::array<LearningState, kAxes> states;
   for (int i = 0; i < kAxes; ++i) {
     const auto ii = static_cast<std::size_t>(i);
-    algs[ii] = make_algorithm(a, p, i);
+    algs[ii] = make_algorithm(a, p, d, i);
     states[ii] = algs[ii]->initial_state();
   }
   const std::string name = algorithm_name(a);
@@ -217,7 +390,8 @@ RunOutput run_one(const RobotModel& robot, const Prepared& p, int index, Algorit
   for (int k = 0; k < options.iterations; ++k) {
     std::array<Vector, kAxes> u;
     for (int i = 0; i < kAxes; ++i) {
-      if (alone < 0 || alone == i) u[static_cast<std::size_t>(i)] = states[static_cast<std::size_t>(i)].u;
+      if (alone < 0 || alone == i)
+        u[static_cast<std::size_t>(i)] = states[static_cast<std::size_t>(i)].u;
     }
     const TrialOutput trial = sim.run(p.reference, u, seed_for(options.seed, index, k));
     for (int i = 0; i < kAxes; ++i) {
@@ -225,6 +399,7 @@ RunOutput run_one(const RobotModel& robot, const Prepared& p, int index, Algorit
       const auto ii = static_cast<std::size_t>(i);
       const TrialReport rep = algs[ii]->step(states[ii], trial.measured[ii]);
       IterationRecord r;
+      r.design = d.name;
       r.experiment = p.spec.name;
       r.algorithm = name;
       r.motor = i + 1;
@@ -240,15 +415,18 @@ RunOutput run_one(const RobotModel& robot, const Prepared& p, int index, Algorit
       r.arm_2 = trial.arm[ii].norm();
       out.iterations.push_back(r);
     }
-    progress.tick(p.spec.name + " " + name + (alone >= 0 ? " motor " + std::to_string(alone + 1) : "") +
-                  " iteration " + std::to_string(k));
+    progress.tick(d.name + " " + p.spec.name + " " + name +
+                  (alone >= 0 ? " motor " + std::to_string(alone + 1) : "") + " iteration " +
+                  std::to_string(k));
     if (alone >= 0) continue;  // the path of a one-motor run says nothing about the algorithm
     PathRecord pr;
+    pr.design = d.name;
     pr.experiment = p.spec.name;
     pr.algorithm = name;
     pr.iteration = k;
     pr.max_mm = 1e3 * norm_inf(trial.path_error);
-    pr.rms_mm = 1e3 * std::sqrt(trial.path_error.squaredNorm() / static_cast<double>(trial.path_error.size()));
+    pr.rms_mm = 1e3 * std::sqrt(trial.path_error.squaredNorm() /
+                                static_cast<double>(trial.path_error.size()));
     pr.saturated_ticks = trial.saturated_ticks;
     out.paths.push_back(pr);
   }
@@ -281,6 +459,14 @@ void parallel_for(int count, int threads, F&& job) {
   if (error) std::rethrow_exception(error);
 }
 
+// One simulated run and the designs whose records it stands for.
+struct Job {
+  int experiment = 0;
+  Algorithm algorithm = Algorithm::adaptive;
+  int alone = -1;
+  std::vector<std::size_t> designs;  ///< indices into ComparisonResult::designs
+};
+
 }  // namespace
 
 ComparisonResult run_comparison(const ExperimentOptions& options) {
@@ -291,51 +477,107 @@ ComparisonResult run_comparison(const ExperimentOptions& options) {
   ComparisonResult result;
   result.robot_source = robot.source();
   result.options = options;
-  // The 14 runs are independent: one thread per core, at most one per run.
+  // The runs are independent: one thread per core, at most one per run.
   result.threads = static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 8u));
   const ServoDesign servo;
-  const EncoderSpec encoder;
+  EncoderSpec encoder;
+  if (options.encoder_noise) encoder.noise_std = *options.encoder_noise;
+  encoder.validate();
   result.servo = servo;
   result.encoder = encoder;
   for (int i = 0; i < kAxes; ++i) {
     result.gains[static_cast<std::size_t>(i)] = design_gains(robot.axis(i).rotor_inertia, servo);
+    result.gear_ratio[static_cast<std::size_t>(i)] = robot.axis(i).gear_ratio;
   }
+  const IdentificationSettings id = result.identification;
 
   const std::vector<ExperimentCase> cases = paper_experiments();
   const int ncases = static_cast<int>(cases.size());
+  const bool measure_noise =
+      !options.overrides.r_n && std::find(options.designs.begin(), options.designs.end(),
+                                          DesignKind::procedure) != options.designs.end();
+  const int noise_trials = measure_noise ? options.noise_trials : 0;
   Progress progress;
   progress.sink = options.progress;
-  // Jobs per experiment: the four algorithms, then fixed_gain_alone for each motor.
-  const int per_case = static_cast<int>(kAlgorithms.size()) + kAxes;
-  progress.total = ncases * kAxes + ncases * per_case * options.iterations;
+  progress.total = ncases * (kAxes + noise_trials);
 
   std::vector<Prepared> prepared(cases.size());
   parallel_for(ncases, result.threads, [&](int c) {
     prepared[static_cast<std::size_t>(c)] =
-        prepare(robot, cases[static_cast<std::size_t>(c)], c, options, servo, encoder, progress);
+        prepare(robot, cases[static_cast<std::size_t>(c)], c, options, id, servo, encoder,
+                noise_trials, progress);
   });
 
-  const int njobs = ncases * per_case;
-  std::vector<RunOutput> outputs(static_cast<std::size_t>(njobs));
-  // Experiment 1 (the longer trial) first for a better balance on two threads.
-  parallel_for(njobs, result.threads, [&](int j) {
-    const int c = j / per_case;
-    const int r = j % per_case;
-    const int nalg = static_cast<int>(kAlgorithms.size());
-    const Algorithm a = r < nalg ? kAlgorithms[static_cast<std::size_t>(r)] : Algorithm::fixed_gain_alone;
-    const int alone = r < nalg ? -1 : r - nalg;
-    outputs[static_cast<std::size_t>(j)] = run_one(robot, prepared[static_cast<std::size_t>(c)], c, a, alone,
-                                                   options, servo, encoder, progress);
+  std::vector<DesignKind> kinds;  // each design once, in the order given
+  for (DesignKind k : options.designs) {
+    if (std::find(kinds.begin(), kinds.end(), k) == kinds.end()) kinds.push_back(k);
+  }
+  for (DesignKind k : kinds) {
+    DesignValues d = base_design(k, options.overrides);
+    axis_designs(d, k, options.overrides, prepared);
+    result.designs.push_back(std::move(d));
+  }
+
+  // The jobs: per experiment (the longer trial first, for a better balance), algorithm and
+  // design; designs with the same signature share one run.
+  std::vector<Job> jobs;
+  std::vector<std::string> signatures;
+  for (int c = 0; c < ncases; ++c) {
+    for (Algorithm a : options.algorithms) {
+      const int variants = a == Algorithm::fixed_gain_alone ? kAxes : 1;
+      for (int v = 0; v < variants; ++v) {
+        const int alone = a == Algorithm::fixed_gain_alone ? v : -1;
+        for (std::size_t d = 0; d < result.designs.size(); ++d) {
+          const std::string sig =
+              run_signature(a, alone, prepared[static_cast<std::size_t>(c)], result.designs[d]);
+          const auto it = std::find(signatures.begin(), signatures.end(), sig);
+          if (it != signatures.end()) {
+            jobs[static_cast<std::size_t>(it - signatures.begin())].designs.push_back(d);
+            continue;
+          }
+          signatures.push_back(sig);
+          jobs.push_back({c, a, alone, {d}});
+        }
+      }
+    }
+  }
+  progress.total += static_cast<int>(jobs.size()) * options.iterations;
+
+  std::vector<RunOutput> outputs(jobs.size());
+  parallel_for(static_cast<int>(jobs.size()), result.threads, [&](int j) {
+    const Job& job = jobs[static_cast<std::size_t>(j)];
+    outputs[static_cast<std::size_t>(j)] = run_one(
+        robot, prepared[static_cast<std::size_t>(job.experiment)], job.experiment, job.algorithm,
+        job.alone, result.designs[job.designs.front()], options, servo, encoder, progress);
   });
 
   for (const Prepared& p : prepared) {
     result.cases.push_back(p.info);
     result.models.insert(result.models.end(), p.models.begin(), p.models.end());
-    result.backend = p.backend;
   }
-  for (RunOutput& o : outputs) {
-    result.iterations.insert(result.iterations.end(), o.iterations.begin(), o.iterations.end());
-    result.paths.insert(result.paths.end(), o.paths.begin(), o.paths.end());
+  // The backend make_lq chooses depends on n and the model order only: the same for every run.
+  {
+    LqWeights w = paper::lq_weights();
+    result.backend = make_lq(prepared.front().design_model[0], w,
+                             prepared.front().reference.samples(), Backend::automatic)
+                                 ->backend() == Backend::structured
+                         ? "structured"
+                         : "dense";
+  }
+  // Records in design order, then job order.
+  for (std::size_t d = 0; d < result.designs.size(); ++d) {
+    for (std::size_t j = 0; j < jobs.size(); ++j) {
+      if (std::find(jobs[j].designs.begin(), jobs[j].designs.end(), d) == jobs[j].designs.end())
+        continue;
+      for (IterationRecord x : outputs[j].iterations) {
+        x.design = result.designs[d].name;
+        result.iterations.push_back(std::move(x));
+      }
+      for (PathRecord x : outputs[j].paths) {
+        x.design = result.designs[d].name;
+        result.paths.push_back(std::move(x));
+      }
+    }
   }
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;

@@ -1,33 +1,45 @@
 // A short experiment: learning reduces the motor-side error, and the output folder is complete.
-#include "ilc/robot/experiment.hpp"
-#include "ilc/robot/report.hpp"
-
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <ilc/design.hpp>
 #include <map>
+#include <sstream>
+
+#include "ilc/robot/experiment.hpp"
+#include "ilc/robot/report.hpp"
 
 namespace ilc::robot {
 namespace {
 
 const ComparisonResult& short_run() {
   static const ComparisonResult result = [] {
-    ExperimentOptions o;
+    ExperimentOptions o;  // both designs, every algorithm
     o.iterations = 4;
     o.seed = 3;
+    o.noise_trials = 2;
     return run_comparison(o);
   }();
   return result;
 }
 
-std::vector<double> norms(const ComparisonResult& r, const std::string& e, const std::string& a, int m) {
+std::vector<double> norms(const ComparisonResult& r, const std::string& e, const std::string& a,
+                          int m, const std::string& design = "paper") {
   std::vector<double> v;
   for (const auto& x : r.iterations) {
-    if (x.experiment == e && x.algorithm == a && x.motor == m) v.push_back(x.motor_2);
+    if (x.design == design && x.experiment == e && x.algorithm == a && x.motor == m)
+      v.push_back(x.motor_2);
   }
   return v;
+}
+
+const DesignValues& design_of(const ComparisonResult& r, const std::string& name) {
+  for (const auto& d : r.designs) {
+    if (d.name == name) return d;
+  }
+  throw std::runtime_error("no design " + name);
 }
 
 // One short run serves several checks (ctest runs every TEST in its own process, and the run
@@ -48,13 +60,18 @@ void learning_reduces_the_motor_side_error(const ComparisonResult& r) {
       for (const std::string a : {"adaptive", "fixed_gain", "traditional"}) {
         const auto y = norms(r, e, a, m);
         ASSERT_EQ(y.size(), 4u) << e << " " << a << " motor " << m;
-        EXPECT_LT(y[1], 0.7 * y[0]) << e << " " << a << " motor " << m << ": |y_1|_2 " << y[1]
-                                    << " vs |y_0|_2 " << y[0];
+        EXPECT_LT(y[1], 0.7 * y[0])
+            << e << " " << a << " motor " << m << ": |y_1|_2 " << y[1] << " vs |y_0|_2 " << y[0];
       }
-      // The adaptive ILC keeps reducing it.
+      // The adaptive ILC of the paper's design keeps reducing it.
       const auto y = norms(r, e, "adaptive", m);
       EXPECT_LT(y[3], 0.5 * y[0]) << e << " adaptive motor " << m;
       EXPECT_LE(y[3], y[1]) << e << " adaptive motor " << m;
+      // The procedure design learns in the first iteration too (its kappa_k stays near 1
+      // afterwards, and on most motors the error grows again: docs/robot-experiment.md).
+      const auto yp = norms(r, e, "adaptive", m, "procedure");
+      ASSERT_EQ(yp.size(), 4u);
+      EXPECT_LT(yp[1], 0.7 * yp[0]) << e << " procedure adaptive motor " << m;
     }
   }
 }
@@ -62,7 +79,8 @@ void learning_reduces_the_motor_side_error(const ComparisonResult& r) {
 void kappa_follows_the_scalar_recursion(const ComparisonResult& r) {
   for (const auto& x : r.iterations) {
     if (x.algorithm == "adaptive" && x.iteration == 0) {
-      EXPECT_NEAR(x.kappa, 1e4 / (1e4 + 5e-5), 1e-12);
+      const AxisDesign& a = design_of(r, x.design).axis(x.experiment, x.motor);
+      EXPECT_NEAR(x.kappa, 1e4 / (1e4 + a.r_n), 1e-12);
     }
     if (x.algorithm == "fixed_gain") {
       EXPECT_DOUBLE_EQ(x.kappa, 0.99);
@@ -74,6 +92,56 @@ void kappa_follows_the_scalar_recursion(const ComparisonResult& r) {
 }
 
 void writes_the_output_folder(const ComparisonResult& r);
+
+// The procedure design: r_n measured, r_Delta_d such that the recursion p_{k+1} = p_next(p_k)
+// settles at kappa_inf = 0.10. Iterating the recursion to its fixed point is independent of
+// the closed form r_delta_d_for_kappa used to choose the value.
+void procedure_design_reaches_kappa_inf_by_the_recursion(const ComparisonResult& r) {
+  const DesignValues& d = design_of(r, "procedure");
+  ASSERT_EQ(d.axes.size(), 6u);
+  for (const AxisDesign& a : d.axes) {
+    double p = d.p0;
+    for (int k = 0; k < 100000; ++k) {
+      const double next = p_next(p, a.r_n, a.r_delta_d);
+      if (next == p) break;
+      p = next;
+    }
+    EXPECT_NEAR(kappa_of(p, a.r_n), 0.10, 1e-12) << a.experiment << " motor " << a.motor;
+    EXPECT_GT(a.noise_degrees, 0);
+  }
+  // The paper design keeps the paper's numbers.
+  for (const AxisDesign& a : design_of(r, "paper").axes) {
+    EXPECT_EQ(a.r_n, 5e-5);
+    EXPECT_EQ(a.r_delta_d, 1e-6);
+  }
+}
+
+// What the measured r_n is: with u = 0 every trial repeats but for the encoder noise w
+// (variance sigma^2 + Delta^2/12), which reaches y through the loop's sensitivity S: y = S w
+// plus the response to the torque noise the velocity loop makes of w. By Bode's sensitivity
+// integral the mean of log|S| over frequency is >= 0, so by Jensen the mean of |S|^2 is >= 1:
+// r_n is at least the encoder variance (less the estimate's own error). The upper bound is only
+// a sanity check (an order of magnitude); the default run measures 2.2-3.8 times.
+void measured_r_n_is_the_encoder_noise(const ComparisonResult& r) {
+  const double var = r.encoder.error_variance();
+  for (const AxisDesign& a : design_of(r, "procedure").axes) {
+    EXPECT_GT(a.r_n, (1.0 - 4.0 * a.noise_relative_std) * var)
+        << a.experiment << " motor " << a.motor;
+    EXPECT_LT(a.r_n, 10.0 * var) << a.experiment << " motor " << a.motor;
+  }
+}
+
+// Runs whose design values coincide are shared (the traditional ILC uses no Kalman variance);
+// runs that depend on r_n, r_Delta_d are not.
+void designs_share_only_identical_runs(const ComparisonResult& r) {
+  for (const std::string e : {"exp1", "exp2"}) {
+    for (int m = 1; m <= 3; ++m) {
+      EXPECT_EQ(norms(r, e, "traditional", m, "paper"), norms(r, e, "traditional", m, "procedure"));
+      EXPECT_EQ(norms(r, e, "fixed_gain", m, "paper"), norms(r, e, "fixed_gain", m, "procedure"));
+      EXPECT_NE(norms(r, e, "adaptive", m, "paper")[1], norms(r, e, "adaptive", m, "procedure")[1]);
+    }
+  }
+}
 
 TEST(Experiment, ShortExperiment) {
   const ComparisonResult& r = short_run();
@@ -90,6 +158,12 @@ TEST(Experiment, ShortExperiment) {
     kappa_follows_the_scalar_recursion(r);
   }
   {
+    SCOPED_TRACE("procedure design");
+    procedure_design_reaches_kappa_inf_by_the_recursion(r);
+    measured_r_n_is_the_encoder_noise(r);
+    designs_share_only_identical_runs(r);
+  }
+  {
     SCOPED_TRACE("output folder");
     writes_the_output_folder(r);
   }
@@ -99,6 +173,9 @@ TEST(Experiment, SameSeedSameNumbers) {
   ExperimentOptions o;
   o.iterations = 1;
   o.seed = 3;
+  o.designs = {DesignKind::procedure};
+  o.algorithms = {Algorithm::adaptive};
+  o.noise_trials = 2;
   const ComparisonResult again = run_comparison(o);
   const ComparisonResult r = run_comparison(o);
   ASSERT_EQ(again.iterations.size(), r.iterations.size());
@@ -110,22 +187,37 @@ TEST(Experiment, SameSeedSameNumbers) {
       }
     }
   }
+  ASSERT_EQ(again.designs.size(), 1u);
+  for (std::size_t i = 0; i < again.designs[0].axes.size(); ++i) {
+    EXPECT_EQ(again.designs[0].axes[i].r_n, r.designs[0].axes[i].r_n);
+  }
 }
 
 void writes_the_output_folder(const ComparisonResult& r) {
   const auto dir = std::filesystem::temp_directory_path() / "ilc_robot_test_output";
   std::filesystem::remove_all(dir);
-  (void)write_outputs(r, dir);
-  for (const char* f : {"iterations.csv", "path.csv", "models.csv", "results.json", "report.md",
-                        "plot_experiment.py"}) {
+  ComparisonResult no_plots = r;  // the figures are the plotting script's, not this test's
+  no_plots.options.plots = false;
+  (void)write_outputs(no_plots, dir);
+  for (const char* f : {"iterations.csv", "path.csv", "models.csv", "designs.csv", "results.json",
+                        "report.md", "plot_experiment.py"}) {
     EXPECT_TRUE(std::filesystem::exists(dir / f)) << f;
   }
   std::ifstream csv(dir / "iterations.csv");
   std::string line;
   int lines = 0;
   while (std::getline(csv, line)) ++lines;
-  // header + experiments x (4 algorithms x 3 motors + 3 one-motor runs) x iterations
-  EXPECT_EQ(lines, 1 + 2 * (4 * 3 + 3) * 4);
+  // header + designs x experiments x (4 algorithms x 3 motors + 3 one-motor runs) x iterations
+  EXPECT_EQ(lines, 1 + 2 * 2 * (4 * 3 + 3) * 4);
+  std::ifstream md(dir / "report.md");
+  std::stringstream text;
+  text << md.rdbuf();
+  EXPECT_NE(text.str().find("## What the paper's procedure changes"), std::string::npos);
+  EXPECT_NE(
+      text.str().find(
+          "| paper design: the simulation shows | verdict | procedure design: the simulation shows "
+          "| verdict |"),
+      std::string::npos);
   std::filesystem::remove_all(dir);
 }
 
@@ -136,6 +228,25 @@ TEST(Experiment, BadOptionsThrowInvalidArgument) {
   o.iterations = 2;
   o.out_dir.clear();
   EXPECT_THROW(run_experiment(o), InvalidArgument);
+  o.out_dir = "x";
+  o.designs.clear();
+  EXPECT_THROW(run_experiment(o), InvalidArgument);
+  o.designs = {DesignKind::paper};
+  o.overrides.cutoff = 1.0;
+  try {
+    o.validate();
+    ADD_FAILURE() << "cutoff 1 accepted";
+  } catch (const InvalidArgument& e) {
+    EXPECT_STREQ(e.what(), "cutoff 1 must be in (0, 1) as a fraction of Nyquist");
+  }
+  o.overrides.cutoff.reset();
+  o.overrides.kappa = 0.0;
+  EXPECT_THROW(o.validate(), InvalidArgument);
+  o.overrides.kappa.reset();
+  o.noise_trials = 1;
+  EXPECT_THROW(o.validate(), InvalidArgument);
+  EXPECT_THROW(algorithm_from_name("adaptiv"), InvalidArgument);
+  EXPECT_EQ(algorithm_from_name("adaptive_large_rdd"), Algorithm::adaptive_large_r_delta_d);
 }
 
 TEST(Experiment, MissingRobotFileIsARuntimeError) {
@@ -156,10 +267,11 @@ TEST(Model, FileAndEmbeddedDefaultAgree) {
 }
 
 TEST(Model, ModelWithoutTheConventionIsRejected) {
-  EXPECT_THROW(RobotModel::load_xml("<mujoco><worldbody><body><joint name='axis1'/><geom size='0.1'/>"
-                                    "</body></worldbody></mujoco>",
-                                    "bad.xml"),
-               std::runtime_error);
+  EXPECT_THROW(
+      RobotModel::load_xml("<mujoco><worldbody><body><joint name='axis1'/><geom size='0.1'/>"
+                           "</body></worldbody></mujoco>",
+                           "bad.xml"),
+      std::runtime_error);
 }
 
 }  // namespace

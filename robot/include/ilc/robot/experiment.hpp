@@ -11,18 +11,60 @@
 // radians, so that both sides compare directly.
 #pragma once
 
-#include "ilc/robot/identification.hpp"
-#include "ilc/robot/model.hpp"
-#include "ilc/robot/servo.hpp"
-
 #include <array>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "ilc/robot/identification.hpp"
+#include "ilc/robot/model.hpp"
+#include "ilc/robot/servo.hpp"
+
 namespace ilc::robot {
+
+/// The two ways of choosing the design values (Section V-C and Algorithm 1, step 2).
+///   paper:     the paper's numbers (ilc/paper.hpp), whatever the units of this plant;
+///   procedure: the paper's procedure in this plant's units: r_n measured as the trial-to-trial
+///              variance of repeated trials with the same input (ilc::estimate_noise_variance),
+///              r_Delta_d from the fixed point for kappa_inf (ilc::r_delta_d_for_kappa); zeta,
+///              Delta_G, p0 and the filter as in Section V-C.
+enum class DesignKind { paper, procedure };
+std::string design_name(DesignKind d);
+
+/// The algorithms compared, in report order. fixed_gain_alone is the fixed-gain design with
+/// only one motor learning at a time (the other two corrections stay zero): a diagnostic that
+/// separates the single-axis robustness from the coupling between the axes.
+enum class Algorithm {
+  adaptive,
+  fixed_gain,
+  traditional,
+  adaptive_large_r_delta_d,
+  fixed_gain_alone
+};
+std::string algorithm_name(Algorithm a);
+/// Every algorithm, in report order.
+std::vector<Algorithm> all_algorithms();
+/// The algorithm named `name` (as algorithm_name prints it); throws InvalidArgument otherwise.
+Algorithm algorithm_from_name(const std::string& name);
+
+/// Design values set by the user; an empty value keeps the design's own (paper value, or the
+/// procedure's measurement / fixed point).
+struct DesignOverrides {
+  std::optional<double> r_n;        ///< r_n (rad^2, motor)
+  std::optional<double> r_delta_d;  ///< r_Delta_d
+  std::optional<double> zeta;       ///< W_z = zeta I
+  std::optional<double> cutoff;     ///< H: Butterworth cutoff, fraction of Nyquist in (0, 1)
+  std::optional<double> delta_g;    ///< Delta_G
+  std::optional<double> p0;         ///< p_0
+  std::optional<double> kappa;      ///< the fixed gain of the fixed-gain design
+  std::optional<double> kappa_inf;  ///< procedure: the target kappa_inf (Section V-C: 0.10)
+  std::optional<double> l_gain;     ///< L = l_gain q^l_shift in (14)
+  std::optional<int> l_shift;
+  std::optional<double> q_cutoff;  ///< Q = H H^T in (14): cutoff of its Butterworth
+};
 
 struct ExperimentOptions {
   std::filesystem::path out_dir = "results/irb1400";
@@ -30,14 +72,23 @@ struct ExperimentOptions {
   int iterations = 15;
   std::uint64_t seed = 1;
   bool paper_models = false;  ///< design with the paper's (19) instead of the identified models
+  /// The designs to run, each with every algorithm in `algorithms`.
+  std::vector<DesignKind> designs = {DesignKind::paper, DesignKind::procedure};
+  std::vector<Algorithm> algorithms = all_algorithms();
+  DesignOverrides overrides;
+  std::optional<double> encoder_noise;  ///< encoder noise std (rad, motor); empty: EncoderSpec's
+  int noise_trials = 4;                 ///< procedure: repeated trials with u = 0 for r_n (>= 2)
+  bool plots = true;                    ///< draw the PNG figures (python3 with matplotlib)
   std::function<void(const std::string&)> progress;
-  /// Throws InvalidArgument naming the bad option (iterations < 1 or > 1000, empty out_dir).
+  /// Throws InvalidArgument naming the bad option (iterations < 1 or > 1000, empty out_dir,
+  /// no design or no algorithm, a design value out of range).
   void validate() const;
 };
 
 /// Runs the comparison and writes everything to options.out_dir (created if needed):
-/// iterations.csv, path.csv, models.csv, results.json, report.md, the PNG figures (with
-/// /usr/bin/python3 and matplotlib when available) and plot_experiment.py.
+/// iterations.csv, path.csv, models.csv, designs.csv, results.json, report.md, the PNG figures
+/// (unless options.plots is false; with the python3 CMake found to have matplotlib and numpy)
+/// and plot_experiment.py.
 /// Throws ilc::InvalidArgument for bad options, std::runtime_error otherwise.
 void run_experiment(const ExperimentOptions& options);
 
@@ -45,47 +96,85 @@ void run_experiment(const ExperimentOptions& options);
 
 /// One of the two experiments of Section V-B.
 struct ExperimentCase {
-  std::string name;   ///< "exp1", "exp2"
-  double p1[3];       ///< start point (m), world frame
-  double speed;       ///< programmed speed (m/s)
+  std::string name;  ///< "exp1", "exp2"
+  double p1[3];      ///< start point (m), world frame
+  double speed;      ///< programmed speed (m/s)
 };
 /// (1300, 100, 660) mm at 100 mm/s and (600, 250, 800) mm at 250 mm/s.
 std::vector<ExperimentCase> paper_experiments();
 
-/// The algorithms compared, in report order. fixed_gain_alone is the fixed-gain design with
-/// only one motor learning at a time (the other two corrections stay zero): a diagnostic that
-/// separates the single-axis robustness from the coupling between the axes.
-enum class Algorithm { adaptive, fixed_gain, traditional, adaptive_large_r_delta_d, fixed_gain_alone };
-std::string algorithm_name(Algorithm a);
-/// The too large r_Delta_d of the extra adaptive run: 10 x the design value 1e-6.
-inline constexpr double kLargeRDeltaD = 1e-5;
+/// The too large r_Delta_d of the extra adaptive run, as a multiple of the design's r_Delta_d.
+inline constexpr double kLargeRDeltaDFactor = 10.0;
+
+/// The Kalman variances of one motor's design in one experiment, and where they came from.
+struct AxisDesign {
+  std::string experiment;
+  int motor = 0;  ///< 1..3
+  double r_n = 0.0;
+  double r_delta_d = 0.0;
+  long noise_degrees = 0;  ///< procedure: degrees of freedom of the r_n estimate (0 otherwise)
+  double noise_relative_std = 0.0;  ///< procedure: sqrt(2 / degrees)
+};
+
+/// The design one set of runs used: every value the algorithms were built from.
+struct DesignValues {
+  std::string name;  ///< "paper" / "procedure"
+  double p0 = 0.0;
+  double zeta = 0.0;
+  int filter_order = 0;  ///< H (Butterworth)
+  double cutoff = 0.0;   ///< H cutoff, fraction of Nyquist
+  double delta_g = 0.0;
+  double kappa = 0.0;  ///< the fixed gain
+  double kappa_inf_target =
+      0.0;  ///< procedure: the kappa_inf r_Delta_d was chosen for (NaN: paper)
+  double large_r_delta_d_factor = kLargeRDeltaDFactor;
+  double l_gain = 0.0;  ///< L of (14)
+  int l_shift = 0;
+  double q_cutoff = 0.0;   ///< Q of (14)
+  std::string r_n_source;  ///< how r_n was chosen, for the report
+  std::string r_delta_d_source;
+  std::vector<AxisDesign> axes;  ///< per experiment and motor
+  /// The axis design of (experiment, motor); throws std::out_of_range when there is none.
+  const AxisDesign& axis(const std::string& experiment, int motor) const;
+};
+
+/// How the motor models were identified.
+struct IdentificationSettings {
+  Eigen::Index samples = 1500;  ///< one trial per motor
+  double amplitude = 0.2;       ///< rad (motor): random steps in [-amplitude, amplitude]
+  int min_hold = 5;             ///< samples each level is held, at least ...
+  int max_hold = 60;            ///< ... and at most
+  int rest = 25;                ///< zero samples at both ends
+};
 
 struct IdentifiedModel {
   std::string experiment;
-  int motor = 0;           ///< 1..3
-  FirstOrderModel model;   ///< the least-squares fit
-  FirstOrderModel paper;   ///< (19)
+  int motor = 0;          ///< 1..3
+  FirstOrderModel model;  ///< the least-squares fit
+  FirstOrderModel paper;  ///< (19)
 };
 
 /// One motor, one iteration of one run.
 struct IterationRecord {
+  std::string design;  ///< DesignValues::name
   std::string experiment;
   std::string algorithm;
-  int motor = 0;           ///< 1..3
-  int iteration = 0;       ///< k = 0..K-1
-  double kappa = 0.0;      ///< kappa_k (NaN for the traditional ILC)
-  double p = 0.0;          ///< p_k (NaN for the traditional ILC)
-  double r_delta = 0.0;    ///< r_Delta,k (NaN unless adaptive)
-  double motor_inf = 0.0;  ///< |y_k|_inf, measured motor-side error (rad, motor)
-  double motor_2 = 0.0;    ///< |y_k|_2 (Euclidean over the n samples)
+  int motor = 0;                ///< 1..3
+  int iteration = 0;            ///< k = 0..K-1
+  double kappa = 0.0;           ///< kappa_k (NaN for the traditional ILC)
+  double p = 0.0;               ///< p_k (NaN for the traditional ILC)
+  double r_delta = 0.0;         ///< r_Delta,k (NaN unless adaptive)
+  double motor_inf = 0.0;       ///< |y_k|_inf, measured motor-side error (rad, motor)
+  double motor_2 = 0.0;         ///< |y_k|_2 (Euclidean over the n samples)
   double motor_true_inf = 0.0;  ///< the same without the encoder error
   double motor_true_2 = 0.0;
-  double arm_inf = 0.0;    ///< |N (q - q_ref)|_inf, arm-side error in motor radians
+  double arm_inf = 0.0;  ///< |N (q - q_ref)|_inf, arm-side error in motor radians
   double arm_2 = 0.0;
 };
 
 /// The wrist-centre path error of one trial.
 struct PathRecord {
+  std::string design;
   std::string experiment;
   std::string algorithm;
   int iteration = 0;
@@ -98,13 +187,13 @@ struct PathRecord {
 struct CaseInfo {
   std::string name;
   Eigen::Index samples = 0;
-  double duration = 0.0;            ///< s
-  std::array<double, 3> q0{};       ///< start link angles (rad)
-  std::array<double, 3> link_inertia{};     ///< M(q0) diagonal of the links (kg m^2)
-  std::array<double, 3> resonance_hz{};     ///< sqrt(k (1/J_link + 1/(N^2 J_m))) / 2 pi
-  std::array<double, 3> antiresonance_hz{}; ///< sqrt(k / J_link) / 2 pi
-  std::array<double, 3> max_motor_speed{};  ///< rad/s motor
-  std::array<double, 3> max_ff_torque{};    ///< N m motor
+  double duration = 0.0;                     ///< s
+  std::array<double, 3> q0{};                ///< start link angles (rad)
+  std::array<double, 3> link_inertia{};      ///< M(q0) diagonal of the links (kg m^2)
+  std::array<double, 3> resonance_hz{};      ///< sqrt(k (1/J_link + 1/(N^2 J_m))) / 2 pi
+  std::array<double, 3> antiresonance_hz{};  ///< sqrt(k / J_link) / 2 pi
+  std::array<double, 3> max_motor_speed{};   ///< rad/s motor
+  std::array<double, 3> max_ff_torque{};     ///< N m motor
 };
 
 struct ComparisonResult {
@@ -113,7 +202,10 @@ struct ComparisonResult {
   ServoDesign servo;
   EncoderSpec encoder;
   std::array<ServoGains, 3> gains{};
-  std::string backend;  ///< LQ backend used ("structured" / "dense")
+  std::array<double, 3> gear_ratio{};  ///< N per axis, from the robot model
+  IdentificationSettings identification;
+  std::vector<DesignValues> designs;  ///< in the order run
+  std::string backend;                ///< LQ backend used ("structured" / "dense")
   std::vector<CaseInfo> cases;
   std::vector<IdentifiedModel> models;
   std::vector<IterationRecord> iterations;

@@ -1,29 +1,26 @@
 // The experiment's output folder: tidy CSV and JSON of every per-iteration figure, the claims
-// of the paper checked against the simulation, report.md and the figures.
+// of the paper checked against the simulation for every design run (claims.hpp), report.md and
+// the figures. Every number the report states about the design, the plant and the
+// identification is read from the result it reports.
 #pragma once
-
-#include "ilc/robot/experiment.hpp"
 
 #include <filesystem>
 #include <string>
 #include <vector>
 
+#include "ilc/robot/claims.hpp"
+#include "ilc/robot/experiment.hpp"
+
 namespace ilc::robot {
 
-/// One claim of the paper beside what the simulation shows.
-struct Claim {
-  std::string section;   ///< "V-D", "II-D", ...
-  std::string claim;     ///< the paper's statement, short
-  std::string observed;  ///< what the simulation shows, with numbers
-  std::string verdict;   ///< "agrees", "partly", "does not agree"
-};
-
-/// Evaluates the claims of Sections V-D, V-C, IV and II-D on the result.
-std::vector<Claim> evaluate_claims(const ComparisonResult& result);
-
-/// Writes iterations.csv, path.csv, models.csv, results.json and report.md into `dir`, then the
-/// figures with scripts/plot_experiment.py (embedded; written to `dir` as well) when
-/// /usr/bin/python3 with matplotlib is there. Returns a line on how the figures went.
+/// Writes iterations.csv, path.csv, models.csv, designs.csv, results.json and report.md into
+/// `dir`, and plot_experiment.py (embedded). Unless result.options.plots is false, draws the
+/// figures with it, using the Python interpreter CMake found to import matplotlib and numpy.
+/// Returns a line on how the figures went.
 std::string write_outputs(const ComparisonResult& result, const std::filesystem::path& dir);
+
+/// The Python interpreter the figures are drawn with (chosen at configure time; empty when
+/// none with matplotlib and numpy was found).
+std::string plotting_python();
 
 }  // namespace ilc::robot
