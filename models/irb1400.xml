@@ -82,11 +82,12 @@
   </worldbody>
 
   <!-- Elastic gearboxes, gear ratio 118:1 (coef 1/118 on the motor). Stiffness (N m/rad) and
-       damping (N m s/rad) on the arm side: cycloid reducers of this size are rated at roughly
-       1.7e5-3.7e5 N m/rad (about 50-110 N m/arcmin); with bearings, shafts and structure the drive
-       train is taken at about half of that. The arm's lowest modes with the motors held are
-       then at 9-19 Hz, the motor-torque-to-motor-speed resonances at 22-30 Hz; damping about
-       5 % of critical on the latter. See docs/robot-experiment.md. -->
+       damping (N m s/rad) on the arm side. The stiffness is an ASSUMPTION, not verified against
+       a source: about half of the 1.7e5-3.7e5 N m/rad (50-110 N m/arcmin) assumed for a cycloid
+       reducer of this size, for bearings, shafts and structure. The arm's lowest modes with the
+       motors held are then at 9-21 Hz (unverified against measured data of such an arm), the
+       motor-torque-to-motor-speed resonances at 24-31 Hz; damping about 5 % of critical on the
+       latter. docs/robot-experiment.md shows the verdicts at twice this stiffness. -->
   <tendon>
     <fixed name="gearbox1" stiffness="1.5e5" damping="100" springlength="0">
       <joint joint="motor1" coef="0.00847457627118644"/>

@@ -466,10 +466,10 @@ Claim claim_no_arm_side_improvement(const DesignView& v) {
       << "); the motor side improves on " << improved << " of " << total << ".";
   if (improved > 0 && no_gain != improved && stalls == improved) {
     obs << " Where the motor side improves, the arm side gains only in the first iteration(s) and "
-           "then stays at a "
-           "floor set mostly by the gearbox deflection under the inertial torques, which the "
-           "motor-side measurement "
-           "does not see.";
+           "not after k = 1 (ratio from k = 1 above "
+        << kArmNoGain
+        << "): the gearbox deflection under the inertial torques is invisible to the motor-side "
+           "measurement.";
   }
   c.observed = obs.str();
   c.verdict = improved == 0         ? "not evaluable"

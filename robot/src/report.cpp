@@ -351,11 +351,34 @@ void write_designs(std::ofstream& f, const ComparisonResult& r) {
   f << "\n";
 }
 
-void write_changes(std::ofstream& f, const ClaimsByDesign& claims) {
+void write_changes(std::ofstream& f, const ComparisonResult& r, const ClaimsByDesign& claims) {
   if (!find_claim(claims, "paper", 0) || !find_claim(claims, "procedure", 0)) return;
-  f << "## What the paper's procedure changes\n\nThe same claims, the paper's numbers against the "
-       "paper's procedure "
-       "applied in this plant's units (the observations are in the table above):\n\n";
+  const int K = r.options.iterations;
+  f << "## What the paper's procedure changes\n\nThe paper's numbers against the paper's procedure "
+       "applied in this plant's units. The adaptive ILC of each design:\n\n| design | r_n | "
+       "r_Delta_d | kappa_"
+    << K - 1 << " | \\|y_" << K - 1 << "\\|_2 / \\|y_0\\|_2 | motors whose error grows (last/min > "
+    << claim_thresholds::kGrowthFactor << ") |\n|---|---|---|---|---|---|\n";
+  for (const auto& d : r.designs) {
+    const DesignView v(r, d.name);
+    std::vector<double> kappa, drop;
+    int grows = 0, total = 0;
+    for (const auto& e : v.experiments()) {
+      for (int m = 1; m <= 3; ++m) {
+        const auto k = v.series(e, "adaptive", m, &IterationRecord::kappa);
+        const auto y = v.series(e, "adaptive", m, &IterationRecord::motor_2);
+        if (k.empty() || y.empty()) continue;
+        kappa.push_back(k.back());
+        drop.push_back(y.back() / y.front());
+        grows += growth_of(y).grows;
+        ++total;
+      }
+    }
+    f << "| " << d.name << " | " << span(over_axes(d, [](auto& a) { return a.r_n; })) << " | "
+      << span(over_axes(d, [](auto& a) { return a.r_delta_d; })) << " | " << span(kappa) << " | "
+      << span(drop) << " | " << grows << " of " << total << " |\n";
+  }
+  f << "\nClaim by claim (the observations are in the table above):\n\n";
   const auto& paper =
       claims.front().first == "paper" ? claims.front().second : claims.back().second;
   for (std::size_t i = 0; i < paper.size(); ++i) {
@@ -463,7 +486,7 @@ void write_markdown(const ComparisonResult& r, const ClaimsByDesign& claims,
     }
   }
   f << "\n";
-  write_changes(f, claims);
+  write_changes(f, r, claims);
 
   f << "## Where the simulation differs from the paper's experiment\n\n"
        "- The servo: the P position loop runs at the ILC sample time but the PI velocity loop "
