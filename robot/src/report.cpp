@@ -385,7 +385,11 @@ void write_changes(std::ofstream& f, const ComparisonResult& r, const ClaimsByDe
     const Claim* a = find_claim(claims, "paper", i);
     const Claim* b = find_claim(claims, "procedure", i);
     f << "- " << a->claim << " **" << a->verdict << "** with the paper's numbers, **" << b->verdict
-      << "** with the procedure" << (a->verdict == b->verdict ? " (unchanged)." : " (changed).")
+      << "** with the procedure"
+      << (a->observed == b->observed ? " (the same runs: fixed-gain and traditional runs use "
+                                       "neither r_n nor r_Delta_d)."
+          : a->verdict == b->verdict ? " (unchanged verdict, other numbers)."
+                                     : " (changed).")
       << "\n";
   }
   f << "\n";
@@ -437,7 +441,7 @@ void write_markdown(const ComparisonResult& r, const ClaimsByDesign& claims,
        "added "
        "to the motor reference.\n\n";
   const double var = r.encoder.error_variance();
-  f << "Encoder: " << num(r.encoder.counts_per_rev)
+  f << "Encoder: " << format_value(r.encoder.counts_per_rev)
     << " counts/rev and white noise sigma = " << num(r.encoder.noise_std)
     << " rad, so the measurement-error variance sigma^2 + Delta^2/12 is " << num(var, 3)
     << " rad^2 (motor side)";
