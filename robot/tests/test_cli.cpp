@@ -3,6 +3,7 @@
 // before the first trial.)
 #include <gtest/gtest.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <cstdlib>
@@ -18,7 +19,9 @@ struct CliRun {
 };
 
 CliRun run(const std::string& args) {
-  const std::string err_file = ::testing::TempDir() + "ilc_experiment_cli.err";
+  // Per process: ctest runs the tests of this file in parallel processes.
+  const std::string err_file =
+      ::testing::TempDir() + "ilc_experiment_cli." + std::to_string(::getpid()) + ".err";
   const std::string cmd = std::string("'") + ILC_EXPERIMENT_EXE + "' " + args + " --out '" +
                           ::testing::TempDir() + "ilc_experiment_cli_out' >/dev/null 2>'" +
                           err_file + "'";
@@ -29,6 +32,7 @@ CliRun run(const std::string& args) {
   std::stringstream s;
   s << f.rdbuf();
   r.err = s.str();
+  std::remove(err_file.c_str());
   return r;
 }
 
@@ -62,7 +66,8 @@ TEST(ExperimentCli, ParseErrorsAreExitTwoWithOneLine) {
 }
 
 TEST(ExperimentCli, HelpListsEveryDesignValue) {
-  const std::string out_file = ::testing::TempDir() + "ilc_experiment_help.out";
+  const std::string out_file =
+      ::testing::TempDir() + "ilc_experiment_help." + std::to_string(::getpid()) + ".out";
   const std::string cmd = std::string("'") + ILC_EXPERIMENT_EXE + "' --help > '" + out_file + "'";
   ASSERT_EQ(std::system(cmd.c_str()), 0);
   std::ifstream f(out_file);
