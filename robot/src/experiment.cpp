@@ -32,6 +32,15 @@ void ExperimentOptions::validate() const {
   if (designs.empty()) throw InvalidArgument("designs: at least one of paper, procedure expected");
   if (algorithms.empty()) throw InvalidArgument("algorithms: at least one algorithm expected");
   require(noise_trials >= 2 && noise_trials <= 100, "noise trials", noise_trials, "in 2..100");
+  const IdentificationSettings& id = identification;
+  require(id.samples >= 100 && id.samples <= 1000000, "identification samples",
+          static_cast<double>(id.samples), "in 100..1000000");
+  require(std::isfinite(id.amplitude) && id.amplitude > 0.0, "identification amplitude",
+          id.amplitude, "a finite number > 0 rad");
+  require(id.min_hold >= 1 && id.min_hold <= id.max_hold, "identification min_hold", id.min_hold,
+          "in 1..max_hold");
+  require(id.rest >= 0 && 2 * static_cast<Eigen::Index>(id.rest) + 10 <= id.samples,
+          "identification rest", id.rest, "in 0..(samples - 10) / 2");
   const DesignOverrides& o = overrides;
   auto positive = [](const std::optional<double>& v, const char* name) {
     if (v) require(std::isfinite(*v) && *v > 0.0, name, *v, "a finite number > 0");
@@ -489,6 +498,7 @@ ComparisonResult run_comparison(const ExperimentOptions& options) {
     result.gains[static_cast<std::size_t>(i)] = design_gains(robot.axis(i).rotor_inertia, servo);
     result.gear_ratio[static_cast<std::size_t>(i)] = robot.axis(i).gear_ratio;
   }
+  result.identification = options.identification;
   const IdentificationSettings id = result.identification;
 
   const std::vector<ExperimentCase> cases = paper_experiments();

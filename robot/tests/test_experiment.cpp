@@ -176,6 +176,7 @@ TEST(Experiment, SameSeedSameNumbers) {
   o.designs = {DesignKind::procedure};
   o.algorithms = {Algorithm::adaptive};
   o.noise_trials = 2;
+  o.identification.samples = 400;  // what is compared is the run, not the model's quality
   const ComparisonResult again = run_comparison(o);
   const ComparisonResult r = run_comparison(o);
   ASSERT_EQ(again.iterations.size(), r.iterations.size());

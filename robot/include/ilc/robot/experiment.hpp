@@ -66,6 +66,15 @@ struct DesignOverrides {
   std::optional<double> q_cutoff;  ///< Q = H H^T in (14): cutoff of its Butterworth
 };
 
+/// How the motor models were identified.
+struct IdentificationSettings {
+  Eigen::Index samples = 1500;  ///< one trial per motor
+  double amplitude = 0.2;       ///< rad (motor): random steps in [-amplitude, amplitude]
+  int min_hold = 5;             ///< samples each level is held, at least ...
+  int max_hold = 60;            ///< ... and at most
+  int rest = 25;                ///< zero samples at both ends
+};
+
 struct ExperimentOptions {
   std::filesystem::path out_dir = "results/irb1400";
   std::filesystem::path robot_model;  ///< empty: the embedded default robot
@@ -76,12 +85,13 @@ struct ExperimentOptions {
   std::vector<DesignKind> designs = {DesignKind::paper, DesignKind::procedure};
   std::vector<Algorithm> algorithms = all_algorithms();
   DesignOverrides overrides;
-  std::optional<double> encoder_noise;  ///< encoder noise std (rad, motor); empty: EncoderSpec's
-  int noise_trials = 4;                 ///< procedure: repeated trials with u = 0 for r_n (>= 2)
-  bool plots = true;                    ///< draw the PNG figures (python3 with matplotlib)
+  std::optional<double> encoder_noise;    ///< encoder noise std (rad, motor); empty: EncoderSpec's
+  int noise_trials = 4;                   ///< procedure: repeated trials with u = 0 for r_n (>= 2)
+  IdentificationSettings identification;  ///< how the motor models are identified
+  bool plots = true;                      ///< draw the PNG figures (python3 with matplotlib)
   std::function<void(const std::string&)> progress;
   /// Throws InvalidArgument naming the bad option (iterations < 1 or > 1000, empty out_dir,
-  /// no design or no algorithm, a design value out of range).
+  /// no design or no algorithm, a design value or an identification setting out of range).
   void validate() const;
 };
 
@@ -136,15 +146,6 @@ struct DesignValues {
   std::vector<AxisDesign> axes;  ///< per experiment and motor
   /// The axis design of (experiment, motor); throws std::out_of_range when there is none.
   const AxisDesign& axis(const std::string& experiment, int motor) const;
-};
-
-/// How the motor models were identified.
-struct IdentificationSettings {
-  Eigen::Index samples = 1500;  ///< one trial per motor
-  double amplitude = 0.2;       ///< rad (motor): random steps in [-amplitude, amplitude]
-  int min_hold = 5;             ///< samples each level is held, at least ...
-  int max_hold = 60;            ///< ... and at most
-  int rest = 25;                ///< zero samples at both ends
 };
 
 struct IdentifiedModel {
