@@ -1,10 +1,8 @@
 #include "ilc/robot/experiment.hpp"
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
-#include <exception>
 #include <ilc/algorithms.hpp>
 #include <ilc/butterworth.hpp>
 #include <ilc/design.hpp>
@@ -12,6 +10,7 @@
 #include <ilc/noise.hpp>
 #include <ilc/operators.hpp>
 #include <ilc/paper.hpp>
+#include <ilc/parallel.hpp>
 #include <iomanip>
 #include <limits>
 #include <memory>
@@ -19,7 +18,6 @@
 #include <numbers>
 #include <sstream>
 #include <stdexcept>
-#include <thread>
 
 #include "ilc/robot/path.hpp"
 #include "ilc/robot/simulator.hpp"
@@ -41,36 +39,22 @@ void ExperimentOptions::validate() const {
           "in 1..max_hold");
   require(id.rest >= 0 && 2 * static_cast<Eigen::Index>(id.rest) + 10 <= id.samples,
           "identification rest", id.rest, "in 0..(samples - 10) / 2");
-  const DesignOverrides& o = overrides;
-  auto positive = [](const std::optional<double>& v, const char* name) {
-    if (v) require(std::isfinite(*v) && *v > 0.0, name, *v, "a finite number > 0");
-  };
-  auto fraction = [](const std::optional<double>& v, const char* name, const char* expected) {
-    if (v) require(std::isfinite(*v) && *v > 0.0 && *v < 1.0, name, *v, expected);
-  };
-  positive(o.r_n, "r_n");
-  if (o.r_delta_d) {
-    require(std::isfinite(*o.r_delta_d) && *o.r_delta_d > 0.0, "r_delta_d", *o.r_delta_d,
-            "a finite number > 0");
+  const DesignOverrides& o = overrides;  // one check per value (ilc/types.hpp)
+  if (o.r_n) require_positive(*o.r_n, "r_n");
+  if (o.r_delta_d) require_positive(*o.r_delta_d, "r_delta_d");
+  if (o.zeta) require_positive(*o.zeta, "zeta");
+  if (o.delta_g) require_positive(*o.delta_g, "delta_g");
+  if (o.p0) require_positive(*o.p0, "p0");
+  if (o.cutoff) require_in(*o.cutoff, "cutoff", open(0.0), open(1.0), "as a fraction of Nyquist");
+  if (o.q_cutoff) {
+    require_in(*o.q_cutoff, "q_cutoff", open(0.0), open(1.0), "as a fraction of Nyquist");
   }
-  positive(o.zeta, "zeta");
-  positive(o.delta_g, "delta_g");
-  positive(o.p0, "p0");
-  fraction(o.cutoff, "cutoff", "in (0, 1) as a fraction of Nyquist");
-  fraction(o.q_cutoff, "q_cutoff", "in (0, 1) as a fraction of Nyquist");
-  fraction(o.kappa_inf, "kappa_inf", "in (0, 1)");
-  if (o.kappa)
-    require(std::isfinite(*o.kappa) && *o.kappa > 0.0 && *o.kappa <= 1.0, "kappa", *o.kappa,
-            "in (0, 1]");
-  if (o.l_gain)
-    require(std::isfinite(*o.l_gain) && *o.l_gain > 0.0, "l_gain", *o.l_gain,
-            "a finite number > 0");
+  if (o.kappa_inf) require_in(*o.kappa_inf, "kappa_inf", open(0.0), open(1.0));
+  if (o.kappa) require_in(*o.kappa, "kappa", open(0.0), closed(1.0));
+  if (o.l_gain) require_positive(*o.l_gain, "l_gain");
   if (o.l_shift)
     require(*o.l_shift >= 0 && *o.l_shift <= 1000, "l_shift", *o.l_shift, "in 0..1000");
-  if (encoder_noise) {
-    require(std::isfinite(*encoder_noise) && *encoder_noise >= 0.0, "encoder noise", *encoder_noise,
-            "a finite number >= 0 rad");
-  }
+  if (encoder_noise) require_non_negative(*encoder_noise, "encoder noise");
 }
 
 std::string design_name(DesignKind d) { return d == DesignKind::paper ? "paper" : "procedure"; }
@@ -388,6 +372,7 @@ RunOutput run_one(const RobotModel& robot, const Prepared& p, int index, Algorit
   sim.set_initial_pose(p.q0);
   std::array<std::unique_ptr<LearningAlgorithm>, kAxes> algs;
   std::array<LearningState, kAxes> states;
+  std::array<StepWorkspace, kAxes> work;  // reused by every step of the run
   for (int i = 0; i < kAxes; ++i) {
     const auto ii = static_cast<std::size_t>(i);
     algs[ii] = make_algorithm(a, p, d, i);
@@ -406,7 +391,7 @@ RunOutput run_one(const RobotModel& robot, const Prepared& p, int index, Algorit
     for (int i = 0; i < kAxes; ++i) {
       if (alone >= 0 && alone != i) continue;
       const auto ii = static_cast<std::size_t>(i);
-      const TrialReport rep = algs[ii]->step(states[ii], trial.measured[ii]);
+      const TrialReport rep = algs[ii]->step(states[ii], trial.measured[ii], nullptr, work[ii]);
       IterationRecord r;
       r.design = d.name;
       r.experiment = p.spec.name;
@@ -442,32 +427,6 @@ RunOutput run_one(const RobotModel& robot, const Prepared& p, int index, Algorit
   return out;
 }
 
-// Runs jobs 0..count-1 on up to `threads` threads; rethrows the first exception.
-template <class F>
-void parallel_for(int count, int threads, F&& job) {
-  std::atomic<int> next{0};
-  std::exception_ptr error;
-  std::mutex error_mutex;
-  auto worker = [&] {
-    for (;;) {
-      const int i = next.fetch_add(1);
-      if (i >= count) return;
-      try {
-        job(i);
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(error_mutex);
-        if (!error) error = std::current_exception();
-        next = count;
-      }
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < std::min(threads, count); ++t) pool.emplace_back(worker);
-  worker();
-  for (auto& t : pool) t.join();
-  if (error) std::rethrow_exception(error);
-}
-
 // One simulated run and the designs whose records it stands for.
 struct Job {
   int experiment = 0;
@@ -487,7 +446,7 @@ ComparisonResult run_comparison(const ExperimentOptions& options) {
   result.robot_source = robot.source();
   result.options = options;
   // The runs are independent: one thread per core, at most one per run.
-  result.threads = static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 8u));
+  result.threads = static_cast<int>(default_threads());
   const ServoDesign servo;
   EncoderSpec encoder;
   if (options.encoder_noise) encoder.noise_std = *options.encoder_noise;
@@ -512,11 +471,13 @@ ComparisonResult run_comparison(const ExperimentOptions& options) {
   progress.total = ncases * (kAxes + noise_trials);
 
   std::vector<Prepared> prepared(cases.size());
-  parallel_for(ncases, result.threads, [&](int c) {
-    prepared[static_cast<std::size_t>(c)] =
-        prepare(robot, cases[static_cast<std::size_t>(c)], c, options, id, servo, encoder,
-                noise_trials, progress);
-  });
+  parallel_for(
+      cases.size(),
+      [&](std::size_t c) {
+        prepared[c] = prepare(robot, cases[c], static_cast<int>(c), options, id, servo, encoder,
+                              noise_trials, progress);
+      },
+      static_cast<unsigned>(result.threads));
 
   std::vector<DesignKind> kinds;  // each design once, in the order given
   for (DesignKind k : options.designs) {
@@ -554,12 +515,16 @@ ComparisonResult run_comparison(const ExperimentOptions& options) {
   progress.total += static_cast<int>(jobs.size()) * options.iterations;
 
   std::vector<RunOutput> outputs(jobs.size());
-  parallel_for(static_cast<int>(jobs.size()), result.threads, [&](int j) {
-    const Job& job = jobs[static_cast<std::size_t>(j)];
-    outputs[static_cast<std::size_t>(j)] = run_one(
-        robot, prepared[static_cast<std::size_t>(job.experiment)], job.experiment, job.algorithm,
-        job.alone, result.designs[job.designs.front()], options, servo, encoder, progress);
-  });
+  parallel_for(
+      jobs.size(),
+      [&](std::size_t j) {
+        const Job& job = jobs[j];
+        outputs[j] =
+            run_one(robot, prepared[static_cast<std::size_t>(job.experiment)], job.experiment,
+                    job.algorithm, job.alone, result.designs[job.designs.front()], options, servo,
+                    encoder, progress);
+      },
+      static_cast<unsigned>(result.threads));
 
   for (const Prepared& p : prepared) {
     result.cases.push_back(p.info);

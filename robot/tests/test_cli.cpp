@@ -50,7 +50,7 @@ TEST(ExperimentCli, BadInputIsExitTwoWithOneLine) {
   expect_bad_input("--kappa-inf 1", "kappa_inf 1 must be in (0, 1)");
   expect_bad_input("--noise-trials 1", "noise trials 1 must be in 2..100");
   expect_bad_input("--encoder-noise -1e-5",
-                   "encoder noise -1e-05 must be a finite number >= 0 rad");
+                   "encoder noise -1e-05 must be a finite number >= 0");
   expect_bad_input("--robot /nonexistent/arm.xml",
                    "--robot /nonexistent/arm.xml: no such file, expected an MJCF robot model");
 }
