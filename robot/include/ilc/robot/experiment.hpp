@@ -2,8 +2,9 @@
 // models, then 2 experiments x 3 algorithms (plus an adaptive run with a too large r_Delta_d)
 // x K iterations on the simulated arm, every trial from the same initial state.
 //
-// Runs: per experiment the four algorithms on all three motors at once, plus three runs of the
-// fixed-gain design with one motor learning at a time.
+// Runs: per experiment and design the four algorithms on all three motors at once, plus three
+// runs of the fixed-gain design with one motor learning at a time; runs whose design values are
+// the same in two designs are simulated once and reported under both.
 //
 // Units: the measured signal y_k of each motor is the motor-side position error
 // (encoder - reference) in motor radians; the ILC correction u is in motor radians and is
