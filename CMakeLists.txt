@@ -63,6 +63,15 @@ endif()
 if(ILC_BUILD_APP AND EXISTS ${PROJECT_SOURCE_DIR}/apps/ilc/CMakeLists.txt)
   add_subdirectory(apps/ilc)
 endif()
+# --- Python bindings (python/, issue 12): `import ilc` with numpy. On by default for the
+# top-level project when pybind11 and an interpreter that imports numpy are found; needs the
+# tool's library (job file, store), so ILC_BUILD_APP too.
+include(${PROJECT_SOURCE_DIR}/python/FindIlcPython.cmake)
+option(ILC_BUILD_PYTHON "Build the Python package (pybind11, numpy)" ${ILC_PYTHON_DEFAULT})
+if(ILC_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
+# --- end of the Python bindings block
 
 # Install and export so that find_package(ilc) works.
 include(GNUInstallDirs)

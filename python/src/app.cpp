@@ -1,0 +1,266 @@
+// ilc.Job and ilc.Store: the tool's own job parser and store reader (apps/ilc/src), so that a
+// job drives the tool and a notebook alike and a store reads the same as `ilc history`/`export`.
+#include "convert.hpp"
+#include "state.hpp"
+
+#include <errors.hpp>
+#include <csv.hpp>
+#include <files.hpp>
+#include <job.hpp>
+#include <store.hpp>
+#include <pybind11/stl.h>
+#include <pybind11/stl/filesystem.h>
+
+#include <filesystem>
+#include <memory>
+
+namespace ilc::python {
+
+namespace {
+
+namespace app = ilc::app;
+
+std::string names_list(const app::Job& job) {
+  std::string s;
+  for (const auto& a : job.axes) s += (s.empty() ? "" : ", ") + a.name;
+  return s;
+}
+
+std::size_t axis_index(const app::Job& job, const std::string& name, const std::string& where) {
+  for (std::size_t i = 0; i < job.axes.size(); ++i)
+    if (job.axes[i].name == name) return i;
+  throw py::value_error(where + ": no axis '" + name + "', expected one of " + names_list(job));
+}
+
+py::object opt(const std::optional<double>& v) { return v ? py::object(py::float_(*v)) : py::object(py::none()); }
+
+class PyJob {
+ public:
+  PyJob(app::Job job, std::filesystem::path base, std::vector<Vector> stored_refs = {})
+      : job_(std::move(job)), base_(std::move(base)), stored_refs_(std::move(stored_refs)) {}
+
+  static PyJob load(const std::filesystem::path& path) {
+    const std::string text = app::read_file(path);
+    return PyJob(app::parse_job(text, path.string()), path.parent_path());
+  }
+  static PyJob parse(const std::string& text, const std::string& source, const std::filesystem::path& base) {
+    return PyJob(app::parse_job(text, source), base);
+  }
+
+  const app::Job& job() const { return job_; }
+
+  std::shared_ptr<LearningAlgorithm> algorithm(const std::string& name) const {
+    const std::size_t a = axis_index(job_, name, job_.source);
+    std::unique_ptr<LearningAlgorithm> alg;
+    {
+      py::gil_scoped_release release;
+      alg = app::make_algorithm(job_, job_.axes[a]);
+    }
+    return std::shared_ptr<LearningAlgorithm>(std::move(alg));
+  }
+
+  /// The reference r of the axis as `ilc init` reads it (relative to the job file), or None.
+  py::object reference(const std::string& name) const {
+    const std::size_t a = axis_index(job_, name, job_.source);
+    if (!stored_refs_.empty())
+      return stored_refs_[a].size() ? py::object(to_numpy(Vector(stored_refs_[a]))) : py::object(py::none());
+    const app::AxisSpec& ax = job_.axes[a];
+    if (!ax.reference) return py::none();
+    std::filesystem::path ref = *ax.reference;
+    if (ref.is_relative()) ref = base_ / ref;
+    std::vector<Vector> cols;
+    try {
+      cols = app::read_signals(ref, job_.axis_names(), job_.samples, false);
+    } catch (const app::InputError& e) {
+      throw app::InputError(std::string(e.what()) + " (reference of axis " + ax.name + ", " + job_.source + ":" +
+                            std::to_string(ax.key_lines.at("reference")) + ")");
+    }
+    if (cols[a].size() == 0)
+      throw app::InputError(ref.string() + ":1:1: missing column '" + ax.name + "' for axis " + ax.name +
+                            ", expected the header to name it (reference given at " + job_.source + ":" +
+                            std::to_string(ax.key_lines.at("reference")) + ")");
+    return to_numpy(std::move(cols[a]));
+  }
+
+  py::dict axis(const std::string& name) const {
+    const app::AxisSpec& a = job_.axes[axis_index(job_, name, job_.source)];
+    py::dict d;
+    d["name"] = a.name;
+    d["algorithm"] = std::string(app::to_string(a.algorithm));
+    d["reference"] = a.reference ? py::object(py::str(*a.reference)) : py::object(py::none());
+    if (a.algorithm == app::AlgorithmKind::traditional) {
+      d["q_filter"] = a.q_filter ? py::object(py::make_tuple(a.q_filter->order, a.q_filter->cutoff))
+                                 : py::object(py::none());
+      d["l_gain"] = a.l_gain;
+      d["l_shift"] = a.l_shift;
+    } else {
+      d["num"] = a.num;
+      d["den"] = a.den;
+      d["zeta"] = a.zeta;
+      d["weight_filter"] = a.weight_filter
+                               ? py::object(py::make_tuple(a.weight_filter->order, a.weight_filter->cutoff))
+                               : py::object(py::none());
+      d["p0"] = a.p0;
+      d["r_n"] = a.r_n;
+      d["r_delta_d"] = a.r_delta_d;
+      d["delta_g"] = a.delta_g;
+      d["kappa"] = a.kappa;
+    }
+    d["u_max"] = opt(a.u_max);
+    d["du_max"] = opt(a.du_max);
+    d["diverge_after"] = a.diverge_after;
+    return d;
+  }
+
+ private:
+  app::Job job_;
+  std::filesystem::path base_;
+  std::vector<Vector> stored_refs_;  ///< a store's references (the job's files may be gone)
+};
+
+class PyStore {
+ public:
+  explicit PyStore(const std::filesystem::path& path) : store_(std::make_unique<app::Store>(path)) {
+    job_ = app::parse_job(store_->job_yaml(), store_->job_source());
+    refs_ = store_->references();
+    if (refs_.size() != job_.axes.size())
+      throw app::Failure(store_->path() + ": the store is damaged: " + std::to_string(refs_.size()) +
+                         " axes stored, the job has " + std::to_string(job_.axes.size()));
+  }
+
+  app::Store& store() {
+    if (!store_) throw py::value_error("the store is closed");
+    return *store_;
+  }
+  void close() { store_.reset(); }
+  const app::Job& job() const { return job_; }
+  const std::vector<Vector>& references() const { return refs_; }
+
+  /// Exactly the rows and keys of `ilc history --json` (abandoned trials left out).
+  py::list history() {
+    py::list out;
+    for (const auto& h : store().history()) {
+      if (h.trial.abandoned) continue;
+      py::dict d;
+      d["iteration"] = h.trial.iteration;
+      d["axis"] = h.axis_name;
+      d["kappa"] = opt(h.kappa);
+      d["p"] = opt(h.p);
+      d["r_delta"] = opt(h.r_delta);
+      d["norm_inf"] = h.norm_inf;
+      d["norm_2"] = h.norm_2;
+      out.append(std::move(d));
+    }
+    return out;
+  }
+
+  std::vector<app::AxisRecord> records(long k) {
+    const auto trial = store().trial_at(k);
+    if (!trial) {
+      const auto last = store().last_active_trial();
+      throw py::value_error(store().path() + ": trial " + std::to_string(k) + ": no such trial, expected " +
+                            (last ? "0.." + std::to_string(last->iteration) : std::string("a recorded trial (none yet)")));
+    }
+    return store().load(trial->trial, static_cast<int>(job_.axes.size()), true);
+  }
+
+  /// Per axis the signals `ilc export` writes: measured, applied, u_next (as written, clipped),
+  /// z_hat_next (None for axes without an estimate).
+  py::dict trial(long k) {
+    auto recs = records(k);
+    py::dict out;
+    for (std::size_t a = 0; a < recs.size(); ++a) {
+      py::dict d;
+      d["measured"] = to_numpy(std::move(recs[a].measured));
+      d["applied"] = to_numpy(std::move(recs[a].applied));
+      d["u_next"] = to_numpy(std::move(recs[a].output));
+      d["z_hat_next"] = recs[a].next.z_hat.size() ? py::object(to_numpy(std::move(recs[a].next.z_hat)))
+                                                  : py::object(py::none());
+      out[py::str(job_.axes[a].name)] = std::move(d);
+    }
+    return out;
+  }
+
+  py::object state(long k, const std::optional<std::string>& axis) {
+    auto recs = records(k);
+    if (axis) return py::cast(PyState(std::move(recs[axis_index(job_, *axis, store().path())].next)));
+    py::dict out;
+    for (std::size_t a = 0; a < recs.size(); ++a) out[py::str(job_.axes[a].name)] = PyState(std::move(recs[a].next));
+    return out;
+  }
+
+  py::list iterations() {
+    py::list out;
+    for (const auto& t : store().trials())
+      if (!t.abandoned) out.append(t.iteration);
+    return out;
+  }
+
+ private:
+  std::unique_ptr<app::Store> store_;
+  app::Job job_;
+  std::vector<Vector> refs_;
+};
+
+}  // namespace
+
+void bind_app(py::module_& m) {
+  py::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const app::InputError& e) {
+      PyErr_SetString(PyExc_ValueError, e.what());
+    }
+  });
+
+  py::class_<PyJob>(m, "Job", R"doc(
+A job file parsed and validated by the tool's own parser (docs/job-file.md): the same job drives
+`ilc init`/`ilc update` and a notebook. Bad jobs raise ValueError "<file>:<line>: <key>: ...".)doc")
+      .def_static("load", &PyJob::load, py::arg("path"), "Reads and parses the job file at path.")
+      .def_static("parse", &PyJob::parse, py::arg("text"), py::arg("source") = "<string>", py::arg("base_dir") = ".",
+                  "Parses job text; references are read relative to base_dir.")
+      .def_property_readonly(
+          "source", [](const PyJob& j) { return j.job().source; }, "The job file's name as given.")
+      .def_property_readonly(
+          "samples", [](const PyJob& j) { return j.job().samples; }, "n, samples per trial.")
+      .def_property_readonly(
+          "sample_time", [](const PyJob& j) { return j.job().sample_time; }, "Seconds per sample, or None.")
+      .def_property_readonly(
+          "axes", [](const PyJob& j) { return j.job().axis_names(); }, "The axis names in job order.")
+      .def_property_readonly(
+          "warnings", [](const PyJob& j) { return j.job().warnings; }, "Keys the axis's algorithm does not use.")
+      .def("algorithm", &PyJob::algorithm, py::arg("axis"),
+           "The axis's configured LearningAlgorithm, built as the tool builds it (without the GIL).")
+      .def("reference", &PyJob::reference, py::arg("axis"),
+           "The axis's reference r (z = y - r), read as `ilc init` reads it, or None.")
+      .def("axis", &PyJob::axis, py::arg("axis"), "The axis's settings as parsed (defaults filled in), a dict.");
+
+  py::class_<PyStore>(m, "Store", R"doc(
+A store written by `ilc init`/`ilc update`, opened for reading: reading never changes it.
+Bad or missing stores raise ValueError with the tool's message.)doc")
+      .def(py::init<const std::filesystem::path&>(), py::arg("path"))
+      .def_property_readonly(
+          "path", [](PyStore& s) { return s.store().path(); }, "The store's file name.")
+      .def_property_readonly(
+          "axes", [](const PyStore& s) { return s.job().axis_names(); }, "The axis names in job order.")
+      .def_property_readonly(
+          "job",
+          [](PyStore& s) {
+            return PyJob(s.job(), std::filesystem::path(s.store().job_source()).parent_path(), s.references());
+          },
+          "The job the store was created with (its references as stored).")
+      .def("history", &PyStore::history,
+           "One dict per recorded trial and axis with exactly the keys of `ilc history --json`: iteration, axis, "
+           "kappa, p, r_delta, norm_inf, norm_2 (None where there is no value).")
+      .def("iterations", &PyStore::iterations, "The recorded (not abandoned) trials k, in order.")
+      .def("trial", &PyStore::trial, py::arg("k"),
+           "Trial k per axis: {axis: {'measured', 'applied', 'u_next', 'z_hat_next'}} as `ilc export` writes "
+           "them; z_hat_next is None for axes without an estimate.")
+      .def("state", &PyStore::state, py::arg("k"), py::arg("axis") = py::none(),
+           "The LearningState after trial k: a dict per axis, or one state when axis is given.")
+      .def("close", &PyStore::close, "Closes the database connection.")
+      .def("__enter__", [](py::object self) { return self; })
+      .def("__exit__", [](PyStore& s, py::args) { s.close(); });
+}
+
+}  // namespace ilc::python

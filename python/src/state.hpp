@@ -1,0 +1,54 @@
+// The Python side of ilc::LearningState: the state itself, the buffers that a step reads its
+// measured and applied signals into, and the leases that let numpy arrays view u_k and z_hat_k
+// without a copy.
+//
+// A view of state.u points at the state's own buffer. A step swaps or frees that buffer, so a
+// view must not outlive it: before anything changes a buffer that a live view points at (a
+// step, an assignment, a restore), the buffer moves into the lease that the views share, and
+// the state continues with a copy. Views therefore never dangle and never change under the
+// reader (each is a snapshot of u_k); the copy is made only when a view is alive across a step,
+// which the C++ code, having no views, never needs.
+#pragma once
+
+#include <ilc/algorithms.hpp>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+
+#include <memory>
+
+namespace ilc::python {
+
+namespace py = pybind11;
+
+/// The memory of one buffer handed out to numpy views: empty while the state still owns it.
+struct Lease {
+  Vector detached;
+};
+
+class PyState {
+ public:
+  PyState() = default;
+  explicit PyState(LearningState s) : s_(std::move(s)) {}
+  PyState(const PyState& o) : s_(o.s_) {}
+  PyState& operator=(const PyState&) = delete;
+
+  /// The state for reading; throws while a step on it runs in another thread.
+  const LearningState& get() const;
+  /// The state for changing: detaches every buffer that a live view points at first.
+  LearningState& mutate();
+
+  /// A read-only numpy view of u (which = 'u') or z_hat ('z'); `self` is kept alive by it.
+  static py::array view(py::object self, char which);
+
+  /// Reused memory for the signals of a step (no allocation per step at fixed n).
+  Vector measured, applied;
+  /// Set while a step on this state runs without the GIL.
+  bool busy = false;
+
+ private:
+  void detach(Vector& v, std::shared_ptr<Lease>& lease);
+  LearningState s_;
+  std::shared_ptr<Lease> lease_u_, lease_z_;
+};
+
+}  // namespace ilc::python

@@ -1,0 +1,173 @@
+// The C++ side of python/tests/test_bit_for_bit.py: runs fixed computations through the library
+// and prints every double exactly (C99 hex floats), one line per quantity:
+//   <key> <value> <value> ...      (None for an empty optional; matrices row by row)
+// The Python test runs the same computations through the bindings and compares bit for bit. The
+// signals are built from integers and powers of two, so that both sides form them exactly.
+#include <ilc/ilc.hpp>
+
+#include <cstdio>
+#include <optional>
+#include <string>
+
+namespace {
+
+using ilc::Matrix;
+using ilc::Vector;
+
+void put(const std::string& key, std::initializer_list<double> values) {
+  std::printf("%s", key.c_str());
+  for (double v : values) std::printf(" %a", v);
+  std::printf("\n");
+}
+void put(const std::string& key, const Vector& v) {
+  std::printf("%s", key.c_str());
+  for (Eigen::Index i = 0; i < v.size(); ++i) std::printf(" %a", v[i]);
+  std::printf("\n");
+}
+void put(const std::string& key, const Matrix& m) {
+  std::printf("%s", key.c_str());
+  for (Eigen::Index i = 0; i < m.rows(); ++i)
+    for (Eigen::Index j = 0; j < m.cols(); ++j) std::printf(" %a", m(i, j));
+  std::printf("\n");
+}
+void put(const std::string& key, const std::vector<double>& v) { put(key, Vector(Eigen::Map<const Vector>(v.data(), static_cast<Eigen::Index>(v.size())))); }
+void put_opt(const std::string& key, const std::optional<double>& v) {
+  if (v)
+    put(key, {*v});
+  else
+    std::printf("%s None\n", key.c_str());
+}
+void put_report(const std::string& key, const ilc::TrialReport& r) {
+  put(key + ".iteration", {static_cast<double>(r.iteration)});
+  put_opt(key + ".kappa", r.kappa);
+  put_opt(key + ".p", r.p);
+  put_opt(key + ".r_delta", r.r_delta);
+  put(key + ".norm_inf", {r.norm_inf});
+  put(key + ".norm_2", {r.norm_2});
+}
+void put_state(const std::string& key, const ilc::LearningState& s) {
+  put(key + ".iteration", {static_cast<double>(s.iteration)});
+  put(key + ".u", s.u);
+  put(key + ".z_hat", s.z_hat);
+  put(key + ".p", {s.p});
+  put(key + ".P", s.P);
+}
+
+// The signals of the scenario (python/tests/scenario.py builds the same).
+Vector signal(Eigen::Index n, int k) {
+  Vector x(n);
+  for (Eigen::Index t = 0; t < n; ++t)
+    x[t] = static_cast<double>((t * 37 + 13 * k + 11) % 101 - 50) / 64.0 / static_cast<double>(1 << k);
+  return x;
+}
+Vector perturbation(Eigen::Index n, int k) {
+  Vector x(n);
+  for (Eigen::Index t = 0; t < n; ++t) x[t] = static_cast<double>((t * 5 + k) % 7 - 3) / 256.0;
+  return x;
+}
+
+constexpr Eigen::Index n = 40;
+constexpr int steps = 5;
+constexpr int applied_step = 2;  // the step given an applied input u + perturbation
+
+void run_algorithm(const std::string& key, const ilc::LearningAlgorithm& alg) {
+  ilc::LearningState s = alg.initial_state();
+  put_state(key + ".initial", s);
+  for (int k = 0; k < steps; ++k) {
+    const Vector y = signal(alg.samples(), k);
+    ilc::TrialReport r;
+    if (k == applied_step) {
+      const Vector applied = s.u + perturbation(alg.samples(), k);
+      r = alg.step(s, y, &applied);
+    } else {
+      r = alg.step(s, y);
+    }
+    put_report(key + ".report" + std::to_string(k), r);
+  }
+  put_state(key + ".final", s);
+}
+
+}  // namespace
+
+int main() {
+  // Filters and systems.
+  for (auto [order, cutoff] : {std::pair{2, 0.2}, std::pair{4, 0.35}, std::pair{1, 0.5}}) {
+    const auto h = ilc::butterworth(order, cutoff);
+    const std::string key = "butterworth." + std::to_string(order);
+    put(key + ".num", h.num());
+    put(key + ".den", h.den());
+  }
+  const ilc::TransferFunction G({0.0, 0.1}, {1.0, -0.9});
+  const Vector x = signal(n, 0);
+  put("G.markov", G.markov(12));
+  put("G.filter", G.filter(x));
+  put("G.filter_adjoint", G.filter_adjoint(x));
+  put("G.dc_gain", {G.dc_gain()});
+  put("lower_toeplitz", ilc::lower_toeplitz(signal(5, 1)));
+  put("zero_phase", ilc::zero_phase(ilc::paper::weight_filter(), 6));
+  put("shift_gain", ilc::shift_gain(0.9, 4, 8));
+
+  // The LQ operators of Section V-C on both backends.
+  for (auto [name, backend] : {std::pair{"structured", ilc::Backend::structured}, std::pair{"dense", ilc::Backend::dense}}) {
+    const auto lq = ilc::make_lq(G, ilc::paper::lq_weights(), n, backend);
+    const std::string key = std::string("lq.") + name;
+    put(key + ".control", lq->control(x));
+    put(key + ".solve_S", lq->solve_S(x));
+    put(key + ".apply_G", lq->apply_G(x));
+    put(key + ".model_error_energy", {lq->model_error_energy(x)});
+  }
+
+  // The algorithms.
+  for (auto [bname, backend] : {std::pair{"structured", ilc::Backend::structured}, std::pair{"dense", ilc::Backend::dense}}) {
+    const auto lq = ilc::make_lq(G, ilc::paper::lq_weights(), n, backend);
+    for (auto [rname, rule] : {std::pair{"adaptive", ilc::GainRule::adaptive}, std::pair{"fixed", ilc::GainRule::fixed},
+                               std::pair{"kalman", ilc::GainRule::kalman}}) {
+      run_algorithm(std::string("kalman.") + bname + "." + rname, ilc::KalmanIlc(lq, ilc::paper::kalman_options(rule)));
+    }
+  }
+  run_algorithm("traditional", ilc::paper::traditional_ilc(n));
+  {
+    constexpr Eigen::Index m = 12;
+    Matrix P0(m, m);
+    for (Eigen::Index i = 0; i < m; ++i)
+      for (Eigen::Index j = 0; j < m; ++j) P0(i, j) = i == j ? 1e4 : 1.0 / static_cast<double>(1 + (i > j ? i - j : j - i));
+    const Matrix Rn = 5e-5 * Matrix::Identity(m, m);
+    const Matrix Rd = 1e-6 * Matrix::Identity(m, m);
+    run_algorithm("full_covariance",
+                  ilc::FullCovarianceIlc(ilc::make_lq(G, ilc::paper::lq_weights(), m, ilc::Backend::dense), P0, Rn, Rd));
+  }
+
+  // Design helpers.
+  put("design.p_infinity", {ilc::p_infinity(5e-5, 1e-6)});
+  put("design.p_infinity_as_printed", {ilc::p_infinity_as_printed(5e-5, 1e-6)});
+  put("design.kappa_infinity", {ilc::kappa_infinity(5e-5, 1e-6)});
+  put("design.r_delta_d_for_kappa", {ilc::r_delta_d_for_kappa(5e-5, 0.1)});
+  put("design.p_after", {ilc::p_after(7, 1e4, 5e-5, 1e-6)});
+  put("design.iterations_until_kappa_below", {static_cast<double>(ilc::iterations_until_kappa_below(0.2, 1e4, 5e-5, 1e-6))});
+  put("design.kappa_of", {ilc::kappa_of(3e-5, 5e-5)});
+  put("design.p_next", {ilc::p_next(3e-5, 5e-5, 1e-6)});
+
+  // Simulation.
+  {
+    const auto lq = ilc::make_lq(G, ilc::paper::lq_weights(), 60);
+    const ilc::KalmanIlc alg(lq, ilc::paper::kalman_options());
+    ilc::SimulationOptions o;
+    o.trials = 4;
+    o.disturbance = signal(60, 0);
+    o.r_delta_d = 1e-6;
+    o.r_n = 5e-5;
+    o.seed = 7;
+    const auto records = ilc::simulate(alg, ilc::TransferFunction({0.0, 0.12}, {1.0, -0.88}), o);
+    for (std::size_t k = 0; k < records.size(); ++k) {
+      put_report("simulate" + std::to_string(k), records[k].report);
+      put("simulate" + std::to_string(k) + ".true", {records[k].true_norm_inf, records[k].true_norm_2});
+    }
+  }
+
+  // Noise estimate.
+  {
+    const auto e = ilc::estimate_noise_variance({signal(30, 0), signal(30, 1), signal(30, 2)});
+    put("noise", {e.r_n, static_cast<double>(e.degrees), e.relative_std});
+  }
+  return 0;
+}
