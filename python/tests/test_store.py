@@ -1,0 +1,171 @@
+"""ilc.Job and ilc.Store against the tool: a store written by `ilc init` / `ilc update` (with an
+applied input and a clipped trial) reads the same as `ilc history --json` and `ilc export`;
+stepping the job's algorithm from Store.state(k) reproduces the tool bit for bit; reading never
+changes the store; bad jobs and stores give the tool's messages."""
+
+import hashlib
+import json
+import os
+import shutil
+
+import numpy as np
+import pytest
+
+import ilc
+from conftest import run
+from machine import read_csv, run_trial, write_csv
+
+TRIALS = 5
+APPLIED_TRIAL = 2
+U_MAX = 0.08
+
+
+@pytest.fixture(scope="module")
+def store(tmp_path_factory, ilc_cli, repo):
+    d = tmp_path_factory.mktemp("store")
+    # the worked example's job, with a bound that the learned input reaches (clipped trials)
+    text = (repo / "examples/tool/job.yaml").read_text()
+    assert "u_max: 0.5" in text
+    (d / "job.yaml").write_text(text.replace("u_max: 0.5", f"u_max: {U_MAX}"))
+    shutil.copy(repo / "examples/tool/ref.csv", d / "ref.csv")
+    run([ilc_cli, "init", d / "job.yaml", "--store", d / "s.db", "--out", d / "u.csv"])
+    ref = read_csv(d / "ref.csv")
+    for k in range(TRIALS):
+        u = read_csv(d / "u.csv")
+        args = []
+        if k == APPLIED_TRIAL:
+            u = {a: v + 0.001 * np.cos(np.arange(len(v))) for a, v in u.items()}
+            write_csv(d / "applied.csv", u)
+            args = ["--applied", d / "applied.csv"]
+        write_csv(d / "y.csv", run_trial(u, ref, seed=k))
+        shutil.copy(d / "y.csv", d / f"y{k}.csv")
+        run([ilc_cli, "update", "--store", d / "s.db", "--measured", d / "y.csv", "--out", d / "u.csv", *args])
+    return d
+
+
+def digest(path):
+    return hashlib.sha256(open(path, "rb").read()).hexdigest()
+
+
+def test_history_equals_ilc_history_json(store, ilc_cli):
+    expected = json.loads(run([ilc_cli, "history", "--store", store / "s.db", "--json"]))
+    with ilc.Store(store / "s.db") as s:
+        got = s.history()
+    assert len(got) == 2 * TRIALS
+    assert got == expected
+    assert [list(r) for r in got] == [list(r) for r in expected]  # same keys in the same order
+    assert got[1]["kappa"] is None  # the traditional axis
+
+
+@pytest.mark.parametrize("k", range(TRIALS))
+def test_trial_equals_ilc_export(store, ilc_cli, tmp_path, k):
+    run([ilc_cli, "export", "--store", store / "s.db", "--iteration", k, "--out", tmp_path])
+    s = ilc.Store(str(store / "s.db"))
+    got = s.trial(k)
+    assert list(got) == ["joint1", "joint2"]
+    for name in ("measured", "applied", "u_next", "z_hat_next"):
+        exported = read_csv(tmp_path / f"{name}.csv")
+        for axis in got:
+            value = got[axis][name]
+            if value is None:  # export writes zeros for an axis without z_hat
+                assert name == "z_hat_next" and axis == "joint2"
+                assert np.all(exported[axis] == 0.0)
+                continue
+            assert value.dtype == np.float64
+            assert np.array_equal(value, exported[axis]), (k, axis, name)
+    # the measured signal is the file given to `ilc update`, bit for bit
+    y = read_csv(store / f"y{k}.csv")
+    for axis in got:
+        assert np.array_equal(got[axis]["measured"], y[axis])
+
+
+def test_stepping_the_jobs_algorithm_reproduces_the_tool(store):
+    """The same job drives the tool and Python: from state(k-1), one step with z = y - r and the
+    applied input gives state(k) and the report of trial k bit for bit."""
+    s = ilc.Store(store / "s.db")
+    job = ilc.Job.load(str(store / "job.yaml"))
+    history = s.history()
+    for axis in job.axes:
+        alg = job.algorithm(axis)
+        r = job.reference(axis)
+        state = alg.initial_state()
+        for k in range(TRIALS):
+            t = s.trial(k)[axis]
+            report = alg.step(state, t["measured"] - r, applied=t["applied"])
+            assert state == s.state(k, axis=axis)
+            row = next(h for h in history if h["iteration"] == k and h["axis"] == axis)
+            assert {key: getattr(report, key) for key in row if key not in ("axis",)} == \
+                {key: v for key, v in row.items() if key != "axis"}
+    # joint1 has u_max: the output written is the clipped u_{k+1}, the state keeps the computed one
+    clipped = 0
+    for k in range(TRIALS):
+        u = s.state(k, axis="joint1").u
+        out = s.trial(k)["joint1"]["u_next"]
+        assert np.array_equal(out, np.clip(u, -U_MAX, U_MAX))
+        clipped += not np.array_equal(out, u)
+    assert clipped >= 2
+
+
+def test_job_and_references_through_the_store(store):
+    s = ilc.Store(store / "s.db")
+    assert s.axes == ["joint1", "joint2"]
+    assert s.iterations() == list(range(TRIALS))
+    job = s.job
+    assert job.samples == 500 and job.sample_time == 0.004
+    assert np.array_equal(job.reference("joint1"), read_csv(store / "ref.csv")["joint1"])
+    assert job.axis("joint2")["l_shift"] == 4
+    assert job.algorithm("joint1").name == "adaptive"
+    with pytest.raises(ValueError, match=r"trial 9: no such trial, expected 0..4$"):
+        s.trial(9)
+    with pytest.raises(ValueError, match=r"no axis 'joint3', expected one of joint1, joint2$"):
+        s.state(0, axis="joint3")
+
+
+def test_reading_never_changes_the_store(store):
+    path = store / "s.db"
+    before = digest(path), os.stat(path).st_mtime_ns, sorted(os.listdir(store))
+    with ilc.Store(path) as s:
+        s.history()
+        for k in range(TRIALS):
+            s.trial(k)
+            s.state(k)
+        s.job.reference("joint1")
+        s.iterations()
+    del s
+    assert (digest(path), os.stat(path).st_mtime_ns, sorted(os.listdir(store))) == before
+
+
+def cli_error(ilc_cli, *args):
+    import subprocess
+    p = subprocess.run([str(a) for a in (ilc_cli, *args)], capture_output=True, text=True)
+    assert p.returncode == 2, p.stderr
+    assert p.stderr.startswith("ilc: error: ")
+    return p.stderr[len("ilc: error: "):].strip()
+
+
+@pytest.mark.parametrize("text", [
+    "samples: 100\naxes:\n  - name: a\n    model: {num: [0, 0.1], den: [1, -0.9]}\n    zeta: -3\n",
+    "samples: 100\naxes:\n  - name: a\n    model: {num: [0, 0.1], den: [1, -0.9]}\n    algorithm: adaptiv\n",
+    "samples: 100\nax3s: []\n",
+    "samples: [1\n",
+])
+def test_bad_jobs_give_the_tools_message(tmp_path, ilc_cli, text):
+    job = tmp_path / "bad.yaml"
+    job.write_text(text)
+    expected = cli_error(ilc_cli, "init", job, "--store", tmp_path / "s.db", "--out", tmp_path / "u.csv")
+    with pytest.raises(ValueError) as e:
+        ilc.Job.load(str(job))
+    assert str(e.value) == expected
+
+
+def test_bad_stores_give_the_tools_message(tmp_path, ilc_cli):
+    for path in (tmp_path / "missing.db", tmp_path):
+        expected = cli_error(ilc_cli, "history", "--store", path)
+        with pytest.raises(ValueError) as e:
+            ilc.Store(str(path))
+        assert str(e.value) == expected
+    (tmp_path / "not.db").write_text("hello")
+    expected = cli_error(ilc_cli, "history", "--store", tmp_path / "not.db")
+    with pytest.raises(ValueError) as e:
+        ilc.Store(str(tmp_path / "not.db"))
+    assert str(e.value) == expected
