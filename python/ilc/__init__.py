@@ -50,6 +50,11 @@ from ._ilc import (  # noqa: F401  (re-exported)
     zero_phase_filter,
 )
 
+import sys as _sys
+
+# ilc.paper lives in the extension module; make `import ilc.paper` work too.
+_sys.modules[__name__ + ".paper"] = paper
+
 __version__ = "0.1.0"
 
 __all__ = [name for name in dir() if not name.startswith("_")]
