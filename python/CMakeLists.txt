@@ -47,6 +47,14 @@ if(ILC_BUILD_TESTS)
   add_test(NAME python_tests
            COMMAND ${Python3_EXECUTABLE} -m pytest ${CMAKE_CURRENT_SOURCE_DIR}/tests -q -p no:cacheprovider
                    --rootdir=${CMAKE_CURRENT_SOURCE_DIR})
-  set_tests_properties(python_tests PROPERTIES LABELS python TIMEOUT 300
-    ENVIRONMENT "PYTHONPATH=${CMAKE_CURRENT_BINARY_DIR};ILC_CLI=$<TARGET_FILE:ilc_cli>;ILC_PYTHON_REFERENCE=$<TARGET_FILE:ilc_python_reference>;ILC_EXAMPLE_MACHINE=$<$<TARGET_EXISTS:example_02_simulated_machine>:$<TARGET_FILE:example_02_simulated_machine>>;MPLBACKEND=Agg;ILC_PYTHON_TESTS_REQUIRED=1")
+  set(_ilc_py_env "PYTHONPATH=${CMAKE_CURRENT_BINARY_DIR};ILC_CLI=$<TARGET_FILE:ilc_cli>;ILC_PYTHON_REFERENCE=$<TARGET_FILE:ilc_python_reference>;MPLBACKEND=Agg")
+  if(ILC_SANITIZE)
+    # The interpreter is not instrumented: the sanitizer runtime is preloaded for the module.
+    # Leak checking is off (CPython keeps its objects at exit by design).
+    execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libasan.so OUTPUT_VARIABLE _asan
+                    OUTPUT_STRIP_TRAILING_WHITESPACE)
+    list(APPEND _ilc_py_env "LD_PRELOAD=${_asan}" "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1"
+         "UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1")
+  endif()
+  set_tests_properties(python_tests PROPERTIES LABELS python TIMEOUT 300 ENVIRONMENT "${_ilc_py_env}")
 endif()

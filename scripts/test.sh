@@ -11,6 +11,13 @@ jobs=$(nproc)
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DILC_WERROR=ON
 cmake --build build -j"$jobs"
 ctest --test-dir build --output-on-failure -j"$jobs"
+# --- Python (issue 12): ctest ran the pytest suite as python_tests; fail if the bindings were
+# left out (no interpreter with numpy, no pybind11), so the suite cannot silently not run.
+if ! ctest --test-dir build -N -R '^python_tests$' | grep -q 'Total Tests: 1$'; then
+  echo "test.sh: python_tests is not registered: the Python bindings were not configured" >&2
+  exit 1
+fi
+# --- end of the Python block
 
 cmake -S . -B build-sanitize -DCMAKE_BUILD_TYPE=Debug -DILC_WERROR=ON -DILC_SANITIZE=ON \
   -DILC_BUILD_BENCHMARKS=OFF -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g"

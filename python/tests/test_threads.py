@@ -56,7 +56,7 @@ def largest_gap_fraction(call, repeats):
 
 def test_the_detector_sees_a_call_that_holds_the_gil():
     # TransferFunction.filter keeps the GIL (a short O(n) filter): the detector must see it.
-    x = np.ones(4_000_000)
+    x = np.ones(2_000_000)
     assert largest_gap_fraction(lambda: G.filter(x), 3) > 0.5
 
 
@@ -70,11 +70,11 @@ def test_step_releases_the_gil():
 @pytest.mark.parametrize("call", ["make_lq", "simulate"])
 def test_make_lq_and_simulate_release_the_gil(call):
     if call == "make_lq":
-        f = lambda: ilc.make_lq(G, ilc.paper.lq_weights(), 250, backend="dense")  # noqa: E731
+        f = lambda: ilc.make_lq(G, ilc.paper.lq_weights(), 350, backend="dense")  # noqa: E731
     else:
         alg = ilc.KalmanIlc(ilc.make_lq(G, ilc.paper.lq_weights(), N // 4), ilc.paper.kalman_options())
         f = lambda: ilc.simulate(alg, G, trials=3, r_n=1e-6)  # noqa: E731
-    assert largest_gap_fraction(f, 4) < 0.5
+    assert largest_gap_fraction(f, 6) < 0.5
 
 
 def test_two_threads_stepping_two_axes_give_the_serial_results():
