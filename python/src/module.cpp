@@ -326,11 +326,13 @@ traditional ILC (14), which has none), |z_k|_inf and |z_k|_2 of the measured sig
           "r_Delta,k produced (Algorithm 1, step 5(c)), or None.")
       .def_readonly("norm_inf", &TrialReport::norm_inf, "|z_k|_inf of the measured signal.")
       .def_readonly("norm_2", &TrialReport::norm_2, "|z_k|_2 (Euclidean, not scaled by n).")
-      .def("__eq__",
-           [](const TrialReport& a, const TrialReport& b) {
-             return a.iteration == b.iteration && a.kappa == b.kappa && a.p == b.p && a.r_delta == b.r_delta &&
-                    a.norm_inf == b.norm_inf && a.norm_2 == b.norm_2;
-           })
+      .def(
+          "__eq__",
+          [](const TrialReport& a, const TrialReport& b) {
+            return a.iteration == b.iteration && a.kappa == b.kappa && a.p == b.p && a.r_delta == b.r_delta &&
+                   a.norm_inf == b.norm_inf && a.norm_2 == b.norm_2;
+          },
+          py::is_operator())
       .def("__repr__", &report_repr)
       .def(py::pickle(
           [](const TrialReport& r) {
@@ -382,7 +384,9 @@ A state must not be stepped or read by two threads at once (RuntimeError).)doc")
       .def("copy", [](const PyState& s) { return PyState(s.get()); }, "An independent copy of the state.")
       .def("__copy__", [](const PyState& s) { return PyState(s.get()); })
       .def("__deepcopy__", [](const PyState& s, py::dict) { return PyState(s.get()); }, py::arg("memo"))
-      .def("__eq__", [](const PyState& a, const PyState& b) { return states_equal(a.get(), b.get()); })
+      .def(
+          "__eq__", [](const PyState& a, const PyState& b) { return states_equal(a.get(), b.get()); },
+          py::is_operator())
       .def("__repr__",
            [](const PyState& st) {
              const LearningState& s = st.get();

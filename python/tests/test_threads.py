@@ -99,3 +99,26 @@ def test_two_threads_stepping_two_axes_give_the_serial_results():
         s = algs[i].initial_state()
         serial = [algs[i].step(s, ys[i]) for _ in range(4)]
         assert serial == reports[i] and s == states[i]
+
+
+def test_a_state_in_use_by_another_thread_is_refused():
+    # While one thread steps a state without the GIL, reading it from another raises RuntimeError
+    # instead of racing; afterwards it reads normally.
+    n = 1_000_000
+    alg = ilc.KalmanIlc(ilc.make_lq(G, ilc.paper.lq_weights(), n), ilc.paper.kalman_options())
+    s = alg.initial_state()
+    y = np.ones(n)
+    done = threading.Event()
+    t = threading.Thread(target=lambda: ([alg.step(s, y) for _ in range(8)], done.set()))
+    refused = 0
+    t.start()
+    while not done.is_set():
+        try:
+            s.p
+        except RuntimeError as e:
+            assert str(e) == "the learning state is being stepped in another thread; use one state per thread"
+            refused += 1
+    t.join()
+    assert refused > 0
+    assert s.iteration == 8
+    assert s == s.copy()
