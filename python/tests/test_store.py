@@ -169,3 +169,17 @@ def test_bad_stores_give_the_tools_message(tmp_path, ilc_cli):
     with pytest.raises(ValueError) as e:
         ilc.Store(str(tmp_path / "not.db"))
     assert str(e.value) == expected
+
+
+def test_job_parse_equals_job_load(repo):
+    path = repo / "examples/tool/job.yaml"
+    a = ilc.Job.load(str(path))
+    b = ilc.Job.parse(path.read_text(), source=str(path), base_dir=str(path.parent))
+    assert a.axes == b.axes == ["joint1", "joint2"] and a.samples == b.samples == 500
+    for axis in a.axes:
+        assert a.axis(axis) == b.axis(axis)
+        assert np.array_equal(a.reference(axis), b.reference(axis))
+        assert a.algorithm(axis).name == b.algorithm(axis).name
+    assert a.axis("joint1")["r_delta_d"] == 1e-6 and a.axis("joint1")["u_max"] == 0.5
+    with pytest.raises(ValueError, match=r"^<string>:1: "):
+        ilc.Job.parse("samples: -1\naxes: []\n")
