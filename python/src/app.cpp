@@ -1,18 +1,18 @@
 // ilc.Job and ilc.Store: the tool's own job parser and store reader (apps/ilc/src), so that a
 // job drives the tool and a notebook alike and a store reads the same as `ilc history`/`export`.
-#include "convert.hpp"
-#include "state.hpp"
-
-#include <errors.hpp>
-#include <csv.hpp>
-#include <files.hpp>
-#include <job.hpp>
-#include <store.hpp>
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
+#include <csv.hpp>
+#include <errors.hpp>
+#include <files.hpp>
 #include <filesystem>
+#include <job.hpp>
 #include <memory>
+#include <store.hpp>
+
+#include "convert.hpp"
+#include "state.hpp"
 
 namespace ilc::python {
 
@@ -32,7 +32,9 @@ std::size_t axis_index(const app::Job& job, const std::string& name, const std::
   throw py::value_error(where + ": no axis '" + name + "', expected one of " + names_list(job));
 }
 
-py::object opt(const std::optional<double>& v) { return v ? py::object(py::float_(*v)) : py::object(py::none()); }
+py::object opt(const std::optional<double>& v) {
+  return v ? py::object(py::float_(*v)) : py::object(py::none());
+}
 
 class PyJob {
  public:
@@ -43,7 +45,8 @@ class PyJob {
     const std::string text = app::read_file(path);
     return PyJob(app::parse_job(text, path.string()), path.parent_path());
   }
-  static PyJob parse(const std::string& text, const std::string& source, const std::filesystem::path& base) {
+  static PyJob parse(const std::string& text, const std::string& source,
+                     const std::filesystem::path& base) {
     return PyJob(app::parse_job(text, source), base);
   }
 
@@ -63,7 +66,8 @@ class PyJob {
   py::object reference(const std::string& name) const {
     const std::size_t a = axis_index(job_, name, job_.source);
     if (!stored_refs_.empty())
-      return stored_refs_[a].size() ? py::object(to_numpy(Vector(stored_refs_[a]))) : py::object(py::none());
+      return stored_refs_[a].size() ? py::object(to_numpy(Vector(stored_refs_[a])))
+                                    : py::object(py::none());
     const app::AxisSpec& ax = job_.axes[a];
     if (!ax.reference) return py::none();
     std::filesystem::path ref = *ax.reference;
@@ -72,13 +76,13 @@ class PyJob {
     try {
       cols = app::read_signals(ref, job_.axis_names(), job_.samples, false);
     } catch (const app::InputError& e) {
-      throw app::InputError(std::string(e.what()) + " (reference of axis " + ax.name + ", " + job_.source + ":" +
-                            std::to_string(ax.key_lines.at("reference")) + ")");
+      throw app::InputError(std::string(e.what()) + " (reference of axis " + ax.name + ", " +
+                            job_.source + ":" + std::to_string(ax.key_lines.at("reference")) + ")");
     }
     if (cols[a].size() == 0)
-      throw app::InputError(ref.string() + ":1:1: missing column '" + ax.name + "' for axis " + ax.name +
-                            ", expected the header to name it (reference given at " + job_.source + ":" +
-                            std::to_string(ax.key_lines.at("reference")) + ")");
+      throw app::InputError(ref.string() + ":1:1: missing column '" + ax.name + "' for axis " +
+                            ax.name + ", expected the header to name it (reference given at " +
+                            job_.source + ":" + std::to_string(ax.key_lines.at("reference")) + ")");
     return to_numpy(std::move(cols[a]));
   }
 
@@ -97,9 +101,10 @@ class PyJob {
       d["num"] = a.num;
       d["den"] = a.den;
       d["zeta"] = a.zeta;
-      d["weight_filter"] = a.weight_filter
-                               ? py::object(py::make_tuple(a.weight_filter->order, a.weight_filter->cutoff))
-                               : py::object(py::none());
+      d["weight_filter"] =
+          a.weight_filter
+              ? py::object(py::make_tuple(a.weight_filter->order, a.weight_filter->cutoff))
+              : py::object(py::none());
       d["p0"] = a.p0;
       d["r_n"] = a.r_n;
       d["r_delta_d"] = a.r_delta_d;
@@ -118,13 +123,26 @@ class PyJob {
   std::vector<Vector> stored_refs_;  ///< a store's references (the job's files may be gone)
 };
 
+/// Opens the store read-only where the Store class offers it (Store::Access::read_only, from the
+/// store rework), else with the plain constructor; either way nothing here writes to it.
+template <class S>
+auto open_store(const std::filesystem::path& path, int)
+    -> decltype(S(path, S::Access::read_only), std::unique_ptr<S>()) {
+  return std::make_unique<S>(path, S::Access::read_only);
+}
+template <class S>
+std::unique_ptr<S> open_store(const std::filesystem::path& path, long) {
+  return std::make_unique<S>(path);
+}
+
 class PyStore {
  public:
-  explicit PyStore(const std::filesystem::path& path) : store_(std::make_unique<app::Store>(path)) {
+  explicit PyStore(const std::filesystem::path& path) : store_(open_store<app::Store>(path, 0)) {
     job_ = app::parse_job(store_->job_yaml(), store_->job_source());
     refs_ = store_->references();
     if (refs_.size() != job_.axes.size())
-      throw app::Failure(store_->path() + ": the store is damaged: " + std::to_string(refs_.size()) +
+      throw app::Failure(store_->path() +
+                         ": the store is damaged: " + std::to_string(refs_.size()) +
                          " axes stored, the job has " + std::to_string(job_.axes.size()));
   }
 
@@ -158,8 +176,10 @@ class PyStore {
     const auto trial = store().trial_at(k);
     if (!trial) {
       const auto last = store().last_active_trial();
-      throw py::value_error(store().path() + ": trial " + std::to_string(k) + ": no such trial, expected " +
-                            (last ? "0.." + std::to_string(last->iteration) : std::string("a recorded trial (none yet)")));
+      throw py::value_error(store().path() + ": trial " + std::to_string(k) +
+                            ": no such trial, expected " +
+                            (last ? "0.." + std::to_string(last->iteration)
+                                  : std::string("a recorded trial (none yet)")));
     }
     return store().load(trial->trial, static_cast<int>(job_.axes.size()), true);
   }
@@ -174,8 +194,9 @@ class PyStore {
       d["measured"] = to_numpy(std::move(recs[a].measured));
       d["applied"] = to_numpy(std::move(recs[a].applied));
       d["u_next"] = to_numpy(std::move(recs[a].output));
-      d["z_hat_next"] = recs[a].next.z_hat.size() ? py::object(to_numpy(std::move(recs[a].next.z_hat)))
-                                                  : py::object(py::none());
+      d["z_hat_next"] = recs[a].next.z_hat.size()
+                            ? py::object(to_numpy(std::move(recs[a].next.z_hat)))
+                            : py::object(py::none());
       out[py::str(job_.axes[a].name)] = std::move(d);
     }
     return out;
@@ -183,9 +204,11 @@ class PyStore {
 
   py::object state(long k, const std::optional<std::string>& axis) {
     auto recs = records(k);
-    if (axis) return py::cast(PyState(std::move(recs[axis_index(job_, *axis, store().path())].next)));
+    if (axis)
+      return py::cast(PyState(std::move(recs[axis_index(job_, *axis, store().path())].next)));
     py::dict out;
-    for (std::size_t a = 0; a < recs.size(); ++a) out[py::str(job_.axes[a].name)] = PyState(std::move(recs[a].next));
+    for (std::size_t a = 0; a < recs.size(); ++a)
+      out[py::str(job_.axes[a].name)] = PyState(std::move(recs[a].next));
     return out;
   }
 
@@ -217,23 +240,29 @@ void bind_app(py::module_& m) {
 A job file parsed and validated by the tool's own parser (docs/job-file.md): the same job drives
 `ilc init`/`ilc update` and a notebook. Bad jobs raise ValueError "<file>:<line>: <key>: ...".)doc")
       .def_static("load", &PyJob::load, py::arg("path"), "Reads and parses the job file at path.")
-      .def_static("parse", &PyJob::parse, py::arg("text"), py::arg("source") = "<string>", py::arg("base_dir") = ".",
+      .def_static("parse", &PyJob::parse, py::arg("text"), py::arg("source") = "<string>",
+                  py::arg("base_dir") = ".",
                   "Parses job text; references are read relative to base_dir.")
       .def_property_readonly(
           "source", [](const PyJob& j) { return j.job().source; }, "The job file's name as given.")
       .def_property_readonly(
           "samples", [](const PyJob& j) { return j.job().samples; }, "n, samples per trial.")
       .def_property_readonly(
-          "sample_time", [](const PyJob& j) { return j.job().sample_time; }, "Seconds per sample, or None.")
+          "sample_time", [](const PyJob& j) { return j.job().sample_time; },
+          "Seconds per sample, or None.")
       .def_property_readonly(
-          "axes", [](const PyJob& j) { return j.job().axis_names(); }, "The axis names in job order.")
+          "axes", [](const PyJob& j) { return j.job().axis_names(); },
+          "The axis names in job order.")
       .def_property_readonly(
-          "warnings", [](const PyJob& j) { return j.job().warnings; }, "Keys the axis's algorithm does not use.")
-      .def("algorithm", &PyJob::algorithm, py::arg("axis"),
-           "The axis's configured LearningAlgorithm, built as the tool builds it (without the GIL).")
+          "warnings", [](const PyJob& j) { return j.job().warnings; },
+          "Keys the axis's algorithm does not use.")
+      .def(
+          "algorithm", &PyJob::algorithm, py::arg("axis"),
+          "The axis's configured LearningAlgorithm, built as the tool builds it (without the GIL).")
       .def("reference", &PyJob::reference, py::arg("axis"),
            "The axis's reference r (z = y - r), read as `ilc init` reads it, or None.")
-      .def("axis", &PyJob::axis, py::arg("axis"), "The axis's settings as parsed (defaults filled in), a dict.");
+      .def("axis", &PyJob::axis, py::arg("axis"),
+           "The axis's settings as parsed (defaults filled in), a dict.");
 
   py::class_<PyStore>(m, "Store", R"doc(
 A store written by `ilc init`/`ilc update`, opened for reading: reading never changes it.
@@ -242,19 +271,23 @@ Bad or missing stores raise ValueError with the tool's message.)doc")
       .def_property_readonly(
           "path", [](PyStore& s) { return s.store().path(); }, "The store's file name.")
       .def_property_readonly(
-          "axes", [](const PyStore& s) { return s.job().axis_names(); }, "The axis names in job order.")
+          "axes", [](const PyStore& s) { return s.job().axis_names(); },
+          "The axis names in job order.")
       .def_property_readonly(
           "job",
           [](PyStore& s) {
-            return PyJob(s.job(), std::filesystem::path(s.store().job_source()).parent_path(), s.references());
+            return PyJob(s.job(), std::filesystem::path(s.store().job_source()).parent_path(),
+                         s.references());
           },
           "The job the store was created with (its references as stored).")
       .def("history", &PyStore::history,
-           "One dict per recorded trial and axis with exactly the keys of `ilc history --json`: iteration, axis, "
+           "One dict per recorded trial and axis with exactly the keys of `ilc history --json`: "
+           "iteration, axis, "
            "kappa, p, r_delta, norm_inf, norm_2 (None where there is no value).")
       .def("iterations", &PyStore::iterations, "The recorded (not abandoned) trials k, in order.")
       .def("trial", &PyStore::trial, py::arg("k"),
-           "Trial k per axis: {axis: {'measured', 'applied', 'u_next', 'z_hat_next'}} as `ilc export` writes "
+           "Trial k per axis: {axis: {'measured', 'applied', 'u_next', 'z_hat_next'}} as `ilc "
+           "export` writes "
            "them; z_hat_next is None for axes without an estimate.")
       .def("state", &PyStore::state, py::arg("k"), py::arg("axis") = py::none(),
            "The LearningState after trial k: a dict per axis, or one state when axis is given.")

@@ -2,11 +2,11 @@
 // argument like the library's own checks do.
 #pragma once
 
-#include <ilc/types.hpp>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 
 #include <cstring>
+#include <ilc/types.hpp>
 #include <string>
 
 namespace ilc::python {
@@ -20,7 +20,8 @@ using DoubleArray = py::array_t<double, py::array::c_style | py::array::forcecas
 inline void require_1d(const DoubleArray& a, const char* what) {
   if (a.ndim() != 1) {
     std::string shape = "(";
-    for (py::ssize_t i = 0; i < a.ndim(); ++i) shape += (i ? ", " : "") + std::to_string(a.shape(i));
+    for (py::ssize_t i = 0; i < a.ndim(); ++i)
+      shape += (i ? ", " : "") + std::to_string(a.shape(i));
     shape += a.ndim() == 1 ? ",)" : ")";
     throw py::value_error(std::string(what) + " has shape " + shape + ", expected a 1-D array");
   }
@@ -45,8 +46,8 @@ inline Vector to_vector(const DoubleArray& a, const char* what) {
 inline py::array to_numpy(Vector&& v) {
   auto* heap = new Vector(std::move(v));
   py::capsule owner(heap, [](void* p) { delete static_cast<Vector*>(p); });
-  return py::array_t<double>({static_cast<py::ssize_t>(heap->size())}, {static_cast<py::ssize_t>(sizeof(double))},
-                             heap->data(), owner);
+  return py::array_t<double>({static_cast<py::ssize_t>(heap->size())},
+                             {static_cast<py::ssize_t>(sizeof(double))}, heap->data(), owner);
 }
 
 }  // namespace ilc::python

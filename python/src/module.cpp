@@ -1,13 +1,13 @@
 // The extension module ilc._ilc: the library's classes and functions under their C++ names.
 // Docstrings cite the paper's equations (Norrlof 2002) as the headers do.
-#include "convert.hpp"
-#include "state.hpp"
-
-#include <ilc/ilc.hpp>
 #include <pybind11/eigen.h>
 #include <pybind11/stl.h>
 
+#include <ilc/ilc.hpp>
 #include <sstream>
+
+#include "convert.hpp"
+#include "state.hpp"
 
 namespace py = pybind11;
 using namespace ilc;
@@ -33,9 +33,12 @@ Backend parse_backend(const std::string& s) {
 
 std::string backend_name(Backend b) {
   switch (b) {
-    case Backend::automatic: return "auto";
-    case Backend::dense: return "dense";
-    case Backend::structured: return "structured";
+    case Backend::automatic:
+      return "auto";
+    case Backend::dense:
+      return "dense";
+    case Backend::structured:
+      return "structured";
   }
   return "auto";
 }
@@ -49,30 +52,37 @@ GainRule parse_rule(const std::string& s) {
 
 std::string rule_name(GainRule r) {
   switch (r) {
-    case GainRule::adaptive: return "adaptive";
-    case GainRule::fixed: return "fixed";
-    case GainRule::kalman: return "kalman";
+    case GainRule::adaptive:
+      return "adaptive";
+    case GainRule::fixed:
+      return "fixed";
+    case GainRule::kalman:
+      return "kalman";
   }
   return "adaptive";
 }
 
-py::object opt(const std::optional<double>& v) { return v ? py::object(py::float_(*v)) : py::object(py::none()); }
+py::object opt(const std::optional<double>& v) {
+  return v ? py::object(py::float_(*v)) : py::object(py::none());
+}
 
 std::string report_repr(const TrialReport& r) {
   auto o = [](const std::optional<double>& v) { return v ? repr_number(*v) : std::string("None"); };
-  return "TrialReport(iteration=" + std::to_string(r.iteration) + ", kappa=" + o(r.kappa) + ", p=" + o(r.p) +
-         ", r_delta=" + o(r.r_delta) + ", norm_inf=" + repr_number(r.norm_inf) + ", norm_2=" + repr_number(r.norm_2) +
-         ")";
+  return "TrialReport(iteration=" + std::to_string(r.iteration) + ", kappa=" + o(r.kappa) +
+         ", p=" + o(r.p) + ", r_delta=" + o(r.r_delta) + ", norm_inf=" + repr_number(r.norm_inf) +
+         ", norm_2=" + repr_number(r.norm_2) + ")";
 }
 
-bool same_vector(const Vector& a, const Vector& b) { return a.size() == b.size() && (a.array() == b.array()).all(); }
+bool same_vector(const Vector& a, const Vector& b) {
+  return a.size() == b.size() && (a.array() == b.array()).all();
+}
 bool same_matrix(const Matrix& a, const Matrix& b) {
   return a.rows() == b.rows() && a.cols() == b.cols() && (a.array() == b.array()).all();
 }
 
 bool states_equal(const LearningState& a, const LearningState& b) {
-  return a.iteration == b.iteration && a.p == b.p && same_vector(a.u, b.u) && same_vector(a.z_hat, b.z_hat) &&
-         same_matrix(a.P, b.P);
+  return a.iteration == b.iteration && a.p == b.p && same_vector(a.u, b.u) &&
+         same_vector(a.z_hat, b.z_hat) && same_matrix(a.P, b.P);
 }
 
 py::tuple state_getstate(const LearningState& s) {
@@ -81,7 +91,8 @@ py::tuple state_getstate(const LearningState& s) {
 
 LearningState state_setstate(const py::tuple& t) {
   if (t.size() != 6 || t[0].cast<int>() != 1)
-    throw py::value_error("LearningState pickle: unknown format, expected (1, iteration, u, z_hat, p, P)");
+    throw py::value_error(
+        "LearningState pickle: unknown format, expected (1, iteration, u, z_hat, p, P)");
   LearningState s;
   s.iteration = t[1].cast<long>();
   s.u = to_vector(t[2].cast<DoubleArray>(), "u");
@@ -136,21 +147,32 @@ lower-triangular Toeplitz with the Markov parameters g(0..n-1) in its first colu
 Raises ValueError when num or den is empty, a coefficient is not finite, or a0 = 0.)doc")
       .def(py::init<std::vector<double>, std::vector<double>>(), py::arg("num"), py::arg("den"))
       .def_static("gain", &TransferFunction::gain, py::arg("g"), "G(q) = g, a static gain.")
-      .def_property_readonly("num", &TransferFunction::num, "Numerator b0..bnb (powers of q^-1), after a0 = 1.")
-      .def_property_readonly("den", &TransferFunction::den, "Denominator a0..ana (powers of q^-1), a0 = 1.")
-      .def_property_readonly("order", &TransferFunction::order, "max(nb, na), the order of a realisation.")
-      .def("dc_gain", &TransferFunction::dc_gain, "G(1), the static gain. Raises ValueError when A(1) = 0.")
+      .def_property_readonly("num", &TransferFunction::num,
+                             "Numerator b0..bnb (powers of q^-1), after a0 = 1.")
+      .def_property_readonly("den", &TransferFunction::den,
+                             "Denominator a0..ana (powers of q^-1), a0 = 1.")
+      .def_property_readonly("order", &TransferFunction::order,
+                             "max(nb, na), the order of a realisation.")
+      .def("dc_gain", &TransferFunction::dc_gain,
+           "G(1), the static gain. Raises ValueError when A(1) = 0.")
       .def(
-          "filter", [](const TransferFunction& g, const DoubleArray& u) { return to_numpy(g.filter(to_vector(u, "u"))); },
-          py::arg("u"), "y = G u over the trial from zero initial state (the lifted product), O(n).")
+          "filter",
+          [](const TransferFunction& g, const DoubleArray& u) {
+            return to_numpy(g.filter(to_vector(u, "u")));
+          },
+          py::arg("u"),
+          "y = G u over the trial from zero initial state (the lifted product), O(n).")
       .def(
           "filter_adjoint",
-          [](const TransferFunction& g, const DoubleArray& u) { return to_numpy(g.filter_adjoint(to_vector(u, "u"))); },
+          [](const TransferFunction& g, const DoubleArray& u) {
+            return to_numpy(g.filter_adjoint(to_vector(u, "u")));
+          },
           py::arg("u"), "y = G^T u: the time-reversed (anti-causal) filter, O(n).")
       .def(
-          "markov", [](const TransferFunction& g, Eigen::Index n) { return to_numpy(g.markov(n)); }, py::arg("n"),
-          "The Markov parameters g(0), ..., g(n-1).")
-      .def("lifted", &TransferFunction::lifted, py::arg("n"), "The lifted n x n lower-triangular Toeplitz matrix.")
+          "markov", [](const TransferFunction& g, Eigen::Index n) { return to_numpy(g.markov(n)); },
+          py::arg("n"), "The Markov parameters g(0), ..., g(n-1).")
+      .def("lifted", &TransferFunction::lifted, py::arg("n"),
+           "The lifted n x n lower-triangular Toeplitz matrix.")
       .def(
           "state_space",
           [](const TransferFunction& g) {
@@ -158,20 +180,24 @@ Raises ValueError when num or den is empty, a coefficient is not finite, or a0 =
             return py::make_tuple(s.A, s.B, Eigen::RowVectorXd(s.C), s.D);
           },
           "(A, B, C, D) of the observable canonical realisation x(t+1) = A x + B u, y = C x + D u.")
-      .def("series", &TransferFunction::series, py::arg("other"), "The series connection self * other.")
+      .def("series", &TransferFunction::series, py::arg("other"),
+           "The series connection self * other.")
       .def("__repr__",
            [](const TransferFunction& g) {
              std::ostringstream s;
              s << "TransferFunction(num=[";
-             for (std::size_t i = 0; i < g.num().size(); ++i) s << (i ? ", " : "") << repr_number(g.num()[i]);
+             for (std::size_t i = 0; i < g.num().size(); ++i)
+               s << (i ? ", " : "") << repr_number(g.num()[i]);
              s << "], den=[";
-             for (std::size_t i = 0; i < g.den().size(); ++i) s << (i ? ", " : "") << repr_number(g.den()[i]);
+             for (std::size_t i = 0; i < g.den().size(); ++i)
+               s << (i ? ", " : "") << repr_number(g.den()[i]);
              s << "])";
              return s.str();
            })
       .def(py::pickle([](const TransferFunction& g) { return py::make_tuple(g.num(), g.den()); },
                       [](const py::tuple& t) {
-                        return TransferFunction(t[0].cast<std::vector<double>>(), t[1].cast<std::vector<double>>());
+                        return TransferFunction(t[0].cast<std::vector<double>>(),
+                                                t[1].cast<std::vector<double>>());
                       }));
 
   m.def("butterworth", &butterworth, py::arg("order"), py::arg("cutoff"), R"doc(
@@ -182,46 +208,64 @@ equals scipy.signal.butter(order, cutoff). Section V-C uses order 2, cutoff 0.2 
 
   // ---- lifted matrices ---------------------------------------------------------------------
   m.def(
-      "lower_toeplitz", [](const DoubleArray& c) { return lower_toeplitz(to_vector(c, "first_column")); },
+      "lower_toeplitz",
+      [](const DoubleArray& c) { return lower_toeplitz(to_vector(c, "first_column")); },
       py::arg("first_column"), "The lower-triangular Toeplitz matrix with this first column.");
-  m.def("zero_phase", &zero_phase, py::arg("h"), py::arg("n"), "The lifted zero-phase filter H H^T over n samples.");
+  m.def("zero_phase", &zero_phase, py::arg("h"), py::arg("n"),
+        "The lifted zero-phase filter H H^T over n samples.");
   m.def("shift_gain", &shift_gain, py::arg("gain"), py::arg("shift"), py::arg("n"),
-        "The lifted L = gain q^shift: (L e)(t) = gain e(t + shift), e = 0 outside 0..n-1 (L of (14)).");
+        "The lifted L = gain q^shift: (L e)(t) = gain e(t + shift), e = 0 outside 0..n-1 (L of "
+        "(14)).");
 
   // ---- signal operators (Q and L of (14)) --------------------------------------------------
-  py::class_<SignalOperator, std::shared_ptr<SignalOperator>>(m, "SignalOperator",
-                                                               "A linear map R^n -> R^n on trial signals (Q, L of (14)).")
+  py::class_<SignalOperator, std::shared_ptr<SignalOperator>>(
+      m, "SignalOperator", "A linear map R^n -> R^n on trial signals (Q, L of (14)).")
       .def_property_readonly("samples", &SignalOperator::samples, "n.")
       .def(
-          "apply", [](const SignalOperator& o, const DoubleArray& x) { return to_numpy(o.apply(to_vector(x, "x"))); },
+          "apply",
+          [](const SignalOperator& o, const DoubleArray& x) {
+            return to_numpy(o.apply(to_vector(x, "x")));
+          },
           py::arg("x"), "Op x. Raises ValueError when len(x) != n.")
       .def("matrix", &SignalOperator::matrix, "The lifted n x n matrix of the operator.");
-  auto cast_op = [](SignalOperatorPtr p) { return std::const_pointer_cast<SignalOperator>(std::move(p)); };
+  auto cast_op = [](SignalOperatorPtr p) {
+    return std::const_pointer_cast<SignalOperator>(std::move(p));
+  };
   m.def(
-      "matrix_operator", [cast_op](Matrix x) { return cast_op(matrix_operator(std::move(x))); }, py::arg("m"),
-      "A given n x n matrix as an operator.");
+      "matrix_operator", [cast_op](Matrix x) { return cast_op(matrix_operator(std::move(x))); },
+      py::arg("m"), "A given n x n matrix as an operator.");
   m.def(
-      "causal_filter", [cast_op](TransferFunction f, Eigen::Index n) { return cast_op(causal_filter(std::move(f), n)); },
-      py::arg("f"), py::arg("n"), "Causal filtering with f over n samples (lower-triangular Toeplitz).");
+      "causal_filter",
+      [cast_op](TransferFunction f, Eigen::Index n) {
+        return cast_op(causal_filter(std::move(f), n));
+      },
+      py::arg("f"), py::arg("n"),
+      "Causal filtering with f over n samples (lower-triangular Toeplitz).");
   m.def(
       "zero_phase_filter",
-      [cast_op](TransferFunction h, Eigen::Index n) { return cast_op(zero_phase_filter(std::move(h), n)); },
-      py::arg("h"), py::arg("n"), "The zero-phase filter H H^T: time-reversed filtering with h, then causal.");
+      [cast_op](TransferFunction h, Eigen::Index n) {
+        return cast_op(zero_phase_filter(std::move(h), n));
+      },
+      py::arg("h"), py::arg("n"),
+      "The zero-phase filter H H^T: time-reversed filtering with h, then causal.");
   m.def(
       "shifted_filter",
       [cast_op](double gain, int shift, std::optional<TransferFunction> f, Eigen::Index n) {
-        return cast_op(f ? shifted_filter(gain, shift, std::move(*f), n) : shifted_filter(gain, shift, n));
+        return cast_op(f ? shifted_filter(gain, shift, std::move(*f), n)
+                         : shifted_filter(gain, shift, n));
       },
       py::arg("gain"), py::arg("shift"), py::arg("f") = py::none(), py::arg("n"),
-      "(L e)(t) = gain (f e)(t + shift), e = 0 outside 0..n-1; f = 1 when None. L(q) = 0.9 q^4 in Section V-C.");
+      "(L e)(t) = gain (f e)(t + shift), e = 0 outside 0..n-1; f = 1 when None. L(q) = 0.9 q^4 in "
+      "Section V-C.");
 
   // ---- the LQ design (Section II-C) ---------------------------------------------------------
   py::class_<LqWeights>(m, "LqWeights", R"doc(
 Weights of the criterion (7) and the model-error estimate of the LQ design (Section II-C):
 W_z = zeta I unless W_z is given; W_u^-1 = H H^T (H lifted) unless W_u_inv is given, I when
 neither; Delta_G = delta_g I unless Delta_G is given. Explicit matrices force the dense backend.)doc")
-      .def(py::init([](double zeta, std::optional<TransferFunction> H, double delta_g, std::optional<Matrix> W_z,
-                       std::optional<Matrix> W_u_inv, std::optional<Matrix> Delta_G) {
+      .def(py::init([](double zeta, std::optional<TransferFunction> H, double delta_g,
+                       std::optional<Matrix> W_z, std::optional<Matrix> W_u_inv,
+                       std::optional<Matrix> Delta_G) {
              LqWeights w;
              w.zeta = zeta;
              w.H = std::move(H);
@@ -231,8 +275,9 @@ neither; Delta_G = delta_g I unless Delta_G is given. Explicit matrices force th
              w.Delta_G = std::move(Delta_G);
              return w;
            }),
-           py::kw_only(), py::arg("zeta") = 1.0, py::arg("H") = py::none(), py::arg("delta_g") = 0.0,
-           py::arg("W_z") = py::none(), py::arg("W_u_inv") = py::none(), py::arg("Delta_G") = py::none())
+           py::kw_only(), py::arg("zeta") = 1.0, py::arg("H") = py::none(),
+           py::arg("delta_g") = 0.0, py::arg("W_z") = py::none(), py::arg("W_u_inv") = py::none(),
+           py::arg("Delta_G") = py::none())
       .def_readwrite("zeta", &LqWeights::zeta, "W_z = zeta I.")
       .def_readwrite("H", &LqWeights::H, "The filter with W_u^-1 = H H^T, or None.")
       .def_readwrite("delta_g", &LqWeights::delta_g, "Delta_G = delta_g I.")
@@ -241,14 +286,16 @@ neither; Delta_G = delta_g I unless Delta_G is given. Explicit matrices force th
       .def_readwrite("Delta_G", &LqWeights::Delta_G, "An explicit n x n Delta_G, or None (a copy).")
       .def_property_readonly("filter_based", &LqWeights::filter_based,
                              "True when no explicit matrix is given, so the O(n) backend applies.")
-      .def("validate", &LqWeights::validate, py::arg("n"), "Raises ValueError naming the bad parameter.");
+      .def("validate", &LqWeights::validate, py::arg("n"),
+           "Raises ValueError naming the bad parameter.");
 
   py::class_<LqOperator, std::shared_ptr<LqOperator>>(m, "LqOperator", R"doc(
 The precomputed operators of one LQ design over n samples (immutable, shareable between threads).
 With M = W_u^-1 G^T W_z and S = I + G M: control gives u = -M z_hat of (12), solve_S the solve of (13).)doc")
       .def_property_readonly("samples", &LqOperator::samples, "n.")
       .def_property_readonly(
-          "backend", [](const LqOperator& l) { return backend_name(l.backend()); }, "'dense' or 'structured'.")
+          "backend", [](const LqOperator& l) { return backend_name(l.backend()); },
+          "'dense' or 'structured'.")
       .def(
           "apply_G",
           [](const LqOperator& l, const DoubleArray& x) {
@@ -288,7 +335,8 @@ With M = W_u^-1 G^T W_z and S = I + G M: control gives u = -M z_hat of (12), sol
   auto cast_lq = [](LqOperatorPtr p) { return std::const_pointer_cast<LqOperator>(std::move(p)); };
   m.def(
       "make_lq",
-      [cast_lq](const TransferFunction& G, const LqWeights& w, Eigen::Index n, const std::string& backend) {
+      [cast_lq](const TransferFunction& G, const LqWeights& w, Eigen::Index n,
+                const std::string& backend) {
         const Backend b = parse_backend(backend);
         py::gil_scoped_release release;
         return cast_lq(make_lq(G, w, n, b));
@@ -303,7 +351,8 @@ Runs without the GIL. Raises ValueError for bad weights or sizes.)doc");
         py::gil_scoped_release release;
         return cast_lq(make_dense_lq(G, w));
       },
-      py::arg("G"), py::arg("weights"), "The dense LQ design for an explicit lifted n x n model matrix G.");
+      py::arg("G"), py::arg("weights"),
+      "The dense LQ design for an explicit lifted n x n model matrix G.");
 
   // ---- learning state and report ------------------------------------------------------------
   py::class_<TrialReport>(m, "TrialReport", R"doc(
@@ -313,14 +362,16 @@ traditional ILC (14), which has none), |z_k|_inf and |z_k|_2 of the measured sig
                        std::optional<double> r_delta, double norm_inf, double norm_2) {
              return TrialReport{iteration, kappa, p, r_delta, norm_inf, norm_2};
            }),
-           py::kw_only(), py::arg("iteration") = 0, py::arg("kappa") = py::none(), py::arg("p") = py::none(),
-           py::arg("r_delta") = py::none(), py::arg("norm_inf") = 0.0, py::arg("norm_2") = 0.0)
+           py::kw_only(), py::arg("iteration") = 0, py::arg("kappa") = py::none(),
+           py::arg("p") = py::none(), py::arg("r_delta") = py::none(), py::arg("norm_inf") = 0.0,
+           py::arg("norm_2") = 0.0)
       .def_readonly("iteration", &TrialReport::iteration, "k, the trial the measurement came from.")
       .def_property_readonly(
           "kappa", [](const TrialReport& r) { return opt(r.kappa); },
           "kappa_k used (tr(K_k)/n for the full-covariance filter (6b)), or None.")
       .def_property_readonly(
-          "p", [](const TrialReport& r) { return opt(r.p); }, "p_k used (tr(P_k)/n for (6c)), or None.")
+          "p", [](const TrialReport& r) { return opt(r.p); },
+          "p_k used (tr(P_k)/n for (6c)), or None.")
       .def_property_readonly(
           "r_delta", [](const TrialReport& r) { return opt(r.r_delta); },
           "r_Delta,k produced (Algorithm 1, step 5(c)), or None.")
@@ -329,19 +380,23 @@ traditional ILC (14), which has none), |z_k|_inf and |z_k|_2 of the measured sig
       .def(
           "__eq__",
           [](const TrialReport& a, const TrialReport& b) {
-            return a.iteration == b.iteration && a.kappa == b.kappa && a.p == b.p && a.r_delta == b.r_delta &&
-                   a.norm_inf == b.norm_inf && a.norm_2 == b.norm_2;
+            return a.iteration == b.iteration && a.kappa == b.kappa && a.p == b.p &&
+                   a.r_delta == b.r_delta && a.norm_inf == b.norm_inf && a.norm_2 == b.norm_2;
           },
           py::is_operator())
       .def("__repr__", &report_repr)
       .def(py::pickle(
           [](const TrialReport& r) {
-            return py::make_tuple(r.iteration, opt(r.kappa), opt(r.p), opt(r.r_delta), r.norm_inf, r.norm_2);
+            return py::make_tuple(r.iteration, opt(r.kappa), opt(r.p), opt(r.r_delta), r.norm_inf,
+                                  r.norm_2);
           },
           [](const py::tuple& t) {
-            return TrialReport{t[0].cast<long>(), t[1].cast<std::optional<double>>(),
-                               t[2].cast<std::optional<double>>(), t[3].cast<std::optional<double>>(),
-                               t[4].cast<double>(), t[5].cast<double>()};
+            return TrialReport{t[0].cast<long>(),
+                               t[1].cast<std::optional<double>>(),
+                               t[2].cast<std::optional<double>>(),
+                               t[3].cast<std::optional<double>>(),
+                               t[4].cast<double>(),
+                               t[5].cast<double>()};
           }));
 
   py::class_<PyState>(m, "LearningState", R"doc(
@@ -352,8 +407,8 @@ state.u and state.z_hat are read-only float64 arrays that view the state's memor
 is a snapshot: a later step moves the state on and leaves a view held across it as it was (the
 state then continues in a copy). state.P is a copy. Assigning u, z_hat or P copies the values in.
 A state must not be stepped or read by two threads at once (RuntimeError).)doc")
-      .def(py::init([](long iteration, std::optional<DoubleArray> u, std::optional<DoubleArray> z_hat, double p,
-                       std::optional<Matrix> P) {
+      .def(py::init([](long iteration, std::optional<DoubleArray> u,
+                       std::optional<DoubleArray> z_hat, double p, std::optional<Matrix> P) {
              LearningState s;
              s.iteration = iteration;
              if (u) s.u = to_vector(*u, "u");
@@ -362,8 +417,8 @@ A state must not be stepped or read by two threads at once (RuntimeError).)doc")
              if (P) s.P = std::move(*P);
              return PyState(std::move(s));
            }),
-           py::kw_only(), py::arg("iteration") = 0, py::arg("u") = py::none(), py::arg("z_hat") = py::none(),
-           py::arg("p") = 0.0, py::arg("P") = py::none())
+           py::kw_only(), py::arg("iteration") = 0, py::arg("u") = py::none(),
+           py::arg("z_hat") = py::none(), py::arg("p") = 0.0, py::arg("P") = py::none())
       .def_property(
           "iteration", [](const PyState& s) { return s.get().iteration; },
           [](PyState& s, long k) { s.mutate().iteration = k; }, "k, the trial this state is for.")
@@ -376,24 +431,31 @@ A state must not be stepped or read by two threads at once (RuntimeError).)doc")
           [](PyState& s, const DoubleArray& a) { s.mutate().z_hat = to_vector(a, "z_hat"); },
           "z_hat_k of (5)/(13) (empty for the traditional ILC; read-only view).")
       .def_property(
-          "p", [](const PyState& s) { return s.get().p; }, [](PyState& s, double p) { s.mutate().p = p; },
+          "p", [](const PyState& s) { return s.get().p; },
+          [](PyState& s, double p) { s.mutate().p = p; },
           "p_k of the scalar recursion (Section III).")
       .def_property(
           "P", [](const PyState& s) { return s.get().P; },
-          [](PyState& s, const Matrix& P) { s.mutate().P = P; }, "P_k of (6c), full covariance only (a copy).")
-      .def("copy", [](const PyState& s) { return PyState(s.get()); }, "An independent copy of the state.")
-      .def("__copy__", [](const PyState& s) { return PyState(s.get()); })
-      .def("__deepcopy__", [](const PyState& s, py::dict) { return PyState(s.get()); }, py::arg("memo"))
+          [](PyState& s, const Matrix& P) { s.mutate().P = P; },
+          "P_k of (6c), full covariance only (a copy).")
       .def(
-          "__eq__", [](const PyState& a, const PyState& b) { return states_equal(a.get(), b.get()); },
+          "copy", [](const PyState& s) { return PyState(s.get()); },
+          "An independent copy of the state.")
+      .def("__copy__", [](const PyState& s) { return PyState(s.get()); })
+      .def(
+          "__deepcopy__", [](const PyState& s, py::dict) { return PyState(s.get()); },
+          py::arg("memo"))
+      .def(
+          "__eq__",
+          [](const PyState& a, const PyState& b) { return states_equal(a.get(), b.get()); },
           py::is_operator())
       .def("__repr__",
            [](const PyState& st) {
              const LearningState& s = st.get();
-             return "LearningState(iteration=" + std::to_string(s.iteration) + ", len(u)=" +
-                    std::to_string(s.u.size()) + ", len(z_hat)=" + std::to_string(s.z_hat.size()) +
-                    ", p=" + repr_number(s.p) + ", P=" + std::to_string(s.P.rows()) + "x" +
-                    std::to_string(s.P.cols()) + ")";
+             return "LearningState(iteration=" + std::to_string(s.iteration) +
+                    ", len(u)=" + std::to_string(s.u.size()) +
+                    ", len(z_hat)=" + std::to_string(s.z_hat.size()) + ", p=" + repr_number(s.p) +
+                    ", P=" + std::to_string(s.P.rows()) + "x" + std::to_string(s.P.cols()) + ")";
            })
       .def(py::pickle([](const PyState& s) { return state_getstate(s.get()); },
                       [](const py::tuple& t) { return PyState(state_setstate(t)); }));
@@ -410,9 +472,10 @@ u is added to the reference of the closed loop (Fig. 3); measured is z_k = y_k -
           "initial_state", [](const LearningAlgorithm& a) { return PyState(a.initial_state()); },
           "k = 0, u_0 = 0, z_hat_0 = 0, p_0 from the design (Algorithm 1, step 5(a)).")
       .def(
-          "validate", [](const LearningAlgorithm& a, const PyState& s) { a.validate(s.get()); }, py::arg("state"),
-          "Raises ValueError unless the (restored) state fits this design.")
-      .def("step", &step, py::arg("state"), py::arg("measured"), py::arg("applied") = py::none(), R"doc(
+          "validate", [](const LearningAlgorithm& a, const PyState& s) { a.validate(s.get()); },
+          py::arg("state"), "Raises ValueError unless the (restored) state fits this design.")
+      .def("step", &step, py::arg("state"), py::arg("measured"), py::arg("applied") = py::none(),
+           R"doc(
 Given z_k measured in trial k, moves state to trial k+1 (state.u becomes u_{k+1}) and returns the
 TrialReport. applied is the input actually applied in trial k when it differs from state.u (clipped,
 edited); the estimator then uses it in (5). Runs without the GIL. Raises ValueError with the
@@ -423,23 +486,25 @@ The gain rule and variances of the scalar Kalman-filter ILC (Algorithm 1, step 2
 rule 'adaptive' (Algorithm 1: r_Delta,k from the data, step 5(c)), 'fixed' (kappa_k = kappa),
 'kalman' (r_Delta,k = r_delta_d, Sections II-B, II-D); p0, r_n, r_delta_d, kappa (fixed only).
 Defaults are the values of Section V-C.)doc")
-      .def(py::init([](const std::string& rule, double p0, double r_n, double r_delta_d, double kappa) {
-             return KalmanOptions{parse_rule(rule), p0, r_n, r_delta_d, kappa};
-           }),
+      .def(py::init(
+               [](const std::string& rule, double p0, double r_n, double r_delta_d, double kappa) {
+                 return KalmanOptions{parse_rule(rule), p0, r_n, r_delta_d, kappa};
+               }),
            py::kw_only(), py::arg("rule") = "adaptive", py::arg("p0") = 1e4, py::arg("r_n") = 5e-5,
            py::arg("r_delta_d") = 1e-6, py::arg("kappa") = 0.99)
       .def_property(
           "rule", [](const KalmanOptions& o) { return rule_name(o.rule); },
-          [](KalmanOptions& o, const std::string& r) { o.rule = parse_rule(r); }, "'adaptive', 'fixed' or 'kalman'.")
+          [](KalmanOptions& o, const std::string& r) { o.rule = parse_rule(r); },
+          "'adaptive', 'fixed' or 'kalman'.")
       .def_readwrite("p0", &KalmanOptions::p0, "p_0.")
       .def_readwrite("r_n", &KalmanOptions::r_n, "r_n, the measurement-noise variance.")
       .def_readwrite("r_delta_d", &KalmanOptions::r_delta_d, "r_Delta_d.")
       .def_readwrite("kappa", &KalmanOptions::kappa, "kappa of the fixed rule.")
       .def("validate", &KalmanOptions::validate, "Raises ValueError naming the bad parameter.")
       .def("__repr__", [](const KalmanOptions& o) {
-        return "KalmanOptions(rule='" + rule_name(o.rule) + "', p0=" + repr_number(o.p0) + ", r_n=" +
-               repr_number(o.r_n) + ", r_delta_d=" + repr_number(o.r_delta_d) + ", kappa=" + repr_number(o.kappa) +
-               ")";
+        return "KalmanOptions(rule='" + rule_name(o.rule) + "', p0=" + repr_number(o.p0) +
+               ", r_n=" + repr_number(o.r_n) + ", r_delta_d=" + repr_number(o.r_delta_d) +
+               ", kappa=" + repr_number(o.kappa) + ")";
       });
 
   py::class_<KalmanIlc, LearningAlgorithm, std::shared_ptr<KalmanIlc>>(m, "KalmanIlc", R"doc(
@@ -455,17 +520,19 @@ Algorithm 1 and its fixed-gain and non-adaptive variants:
            py::arg("lq"), py::arg("options") = KalmanOptions{})
       .def_property_readonly("options", &KalmanIlc::options, "The KalmanOptions (a copy).");
 
-  py::class_<FullCovarianceIlc, LearningAlgorithm, std::shared_ptr<FullCovarianceIlc>>(m, "FullCovarianceIlc", R"doc(
+  py::class_<FullCovarianceIlc, LearningAlgorithm, std::shared_ptr<FullCovarianceIlc>>(
+      m, "FullCovarianceIlc", R"doc(
 The full-covariance Kalman filter (6a)-(6c) with (12) and (13):
   K_k = P_k (P_k + R_n)^-1,  P_{k+1} = P_k + R_Delta_d - P_k (P_k + R_n)^-1 P_k.
 Dense only, O(n^3) per trial. P0, R_n, R_delta_d are symmetric n x n matrices (R_n positive definite).)doc")
       .def(py::init([](std::shared_ptr<LqOperator> lq, Matrix P0, Matrix R_n, Matrix R_delta_d) {
-             return std::make_shared<FullCovarianceIlc>(std::move(lq), std::move(P0), std::move(R_n),
-                                                        std::move(R_delta_d));
+             return std::make_shared<FullCovarianceIlc>(std::move(lq), std::move(P0),
+                                                        std::move(R_n), std::move(R_delta_d));
            }),
            py::arg("lq"), py::arg("P0"), py::arg("R_n"), py::arg("R_delta_d"));
 
-  py::class_<TraditionalIlc, LearningAlgorithm, std::shared_ptr<TraditionalIlc>>(m, "TraditionalIlc", R"doc(
+  py::class_<TraditionalIlc, LearningAlgorithm, std::shared_ptr<TraditionalIlc>>(
+      m, "TraditionalIlc", R"doc(
 The traditional ILC (14): u_{k+1} = Q (u_k + L e_k) with e_k = -y_k (Section V-C: Q = H H^T,
 L = 0.9 q^4).)doc")
       .def(py::init([](std::shared_ptr<SignalOperator> Q, std::shared_ptr<SignalOperator> L) {
@@ -474,7 +541,8 @@ L = 0.9 q^4).)doc")
            py::arg("Q"), py::arg("L"));
 
   // ---- design helpers (Sections II-D, III) --------------------------------------------------
-  m.def("kappa_of", &kappa_of, py::arg("p"), py::arg("r_n"), "kappa = p / (p + r_n) (Section III).");
+  m.def("kappa_of", &kappa_of, py::arg("p"), py::arg("r_n"),
+        "kappa = p / (p + r_n) (Section III).");
   m.def("p_next", &p_next, py::arg("p"), py::arg("r_n"), py::arg("r_delta"),
         "One step of the recursion: p r_n / (p + r_n) + r_delta (Section III).");
   m.def("p_infinity", &p_infinity, py::arg("r_n"), py::arg("r_delta_d"), R"doc(
@@ -482,9 +550,11 @@ The fixed point of the recursion: p_inf = r_delta_d / 2 (1 + sqrt(1 + 4 r_n / r_
 (17) prints 2 r_n / r_delta_d under the root; see p_infinity_as_printed.)doc");
   m.def("p_infinity_as_printed", &p_infinity_as_printed, py::arg("r_n"), py::arg("r_delta_d"),
         "(17) exactly as printed in the paper, kept to document the misprint.");
-  m.def("kappa_infinity", &kappa_infinity, py::arg("r_n"), py::arg("r_delta_d"), "kappa_inf = p_inf / (p_inf + r_n).");
+  m.def("kappa_infinity", &kappa_infinity, py::arg("r_n"), py::arg("r_delta_d"),
+        "kappa_inf = p_inf / (p_inf + r_n).");
   m.def("r_delta_d_for_kappa", &r_delta_d_for_kappa, py::arg("r_n"), py::arg("kappa_inf"),
-        "The r_delta_d giving this kappa_inf (Algorithm 1, step 2): r_n kappa_inf^2 / (1 - kappa_inf).");
+        "The r_delta_d giving this kappa_inf (Algorithm 1, step 2): r_n kappa_inf^2 / (1 - "
+        "kappa_inf).");
   m.def("p_after", &p_after, py::arg("k"), py::arg("p0"), py::arg("r_n"), py::arg("r_delta_d"),
         "p_k after k steps from p0 with constant r_delta_d, in closed form.");
   m.def(
@@ -494,15 +564,19 @@ The fixed point of the recursion: p_inf = r_delta_d / 2 (1 + sqrt(1 + 4 r_n / r_
         return k < 0 ? py::object(py::none()) : py::object(py::int_(k));
       },
       py::arg("level"), py::arg("p0"), py::arg("r_n"), py::arg("r_delta_d"),
-      "The first k with kappa_k < level; None when kappa_k never falls below it (level <= kappa_inf).");
+      "The first k with kappa_k < level; None when kappa_k never falls below it (level <= "
+      "kappa_inf).");
 
   // ---- noise estimate (Algorithm 1, step 2) -------------------------------------------------
-  py::class_<NoiseEstimate>(m, "NoiseEstimate", "r_n estimated from repeated trials (Algorithm 1, step 2).")
+  py::class_<NoiseEstimate>(m, "NoiseEstimate",
+                            "r_n estimated from repeated trials (Algorithm 1, step 2).")
       .def_readonly("r_n", &NoiseEstimate::r_n, "The pooled unbiased variance of n_k(t).")
       .def_readonly("degrees", &NoiseEstimate::degrees, "Degrees of freedom, n (m - 1).")
-      .def_readonly("relative_std", &NoiseEstimate::relative_std, "sqrt(2 / degrees), for white Gaussian noise.")
+      .def_readonly("relative_std", &NoiseEstimate::relative_std,
+                    "sqrt(2 / degrees), for white Gaussian noise.")
       .def("__repr__", [](const NoiseEstimate& e) {
-        return "NoiseEstimate(r_n=" + repr_number(e.r_n) + ", degrees=" + std::to_string(e.degrees) +
+        return "NoiseEstimate(r_n=" + repr_number(e.r_n) +
+               ", degrees=" + std::to_string(e.degrees) +
                ", relative_std=" + repr_number(e.relative_std) + ")";
       });
   m.def(
@@ -519,14 +593,18 @@ r_n = sum_t sum_j (y_j(t) - ybar(t))^2 / (n (m - 1)) from m >= 2 trials run with
 unequal or zero lengths, non-finite samples.)doc");
 
   // ---- simulation harness ------------------------------------------------------------------
-  py::class_<TrialRecord>(m, "TrialRecord", "One simulated trial: the report and the noise-free norms of z_k.")
-      .def_readonly("report", &TrialRecord::report, "What the algorithm reported (norms of the measured y_k).")
-      .def_readonly("true_norm_inf", &TrialRecord::true_norm_inf, "|z_k|_inf without measurement noise.")
+  py::class_<TrialRecord>(m, "TrialRecord",
+                          "One simulated trial: the report and the noise-free norms of z_k.")
+      .def_readonly("report", &TrialRecord::report,
+                    "What the algorithm reported (norms of the measured y_k).")
+      .def_readonly("true_norm_inf", &TrialRecord::true_norm_inf,
+                    "|z_k|_inf without measurement noise.")
       .def_readonly("true_norm_2", &TrialRecord::true_norm_2, "|z_k|_2 without measurement noise.");
   m.def(
       "simulate",
-      [](const LearningAlgorithm& alg, const TransferFunction& G0, int trials, std::optional<DoubleArray> d0,
-         std::optional<DoubleArray> reference, double r_delta_d, double r_n, std::uint64_t seed) {
+      [](const LearningAlgorithm& alg, const TransferFunction& G0, int trials,
+         std::optional<DoubleArray> d0, std::optional<DoubleArray> reference, double r_delta_d,
+         double r_n, std::uint64_t seed) {
         SimulationOptions o;
         o.trials = trials;
         if (d0) o.disturbance = to_vector(*d0, "disturbance");
@@ -537,15 +615,17 @@ unequal or zero lengths, non-finite samples.)doc");
         py::gil_scoped_release release;
         return simulate(alg, G0, o);
       },
-      py::arg("algorithm"), py::arg("G0"), py::kw_only(), py::arg("trials") = 10, py::arg("disturbance") = py::none(),
-      py::arg("reference") = py::none(), py::arg("r_delta_d") = 0.0, py::arg("r_n") = 0.0, py::arg("seed") = 1,
+      py::arg("algorithm"), py::arg("G0"), py::kw_only(), py::arg("trials") = 10,
+      py::arg("disturbance") = py::none(), py::arg("reference") = py::none(),
+      py::arg("r_delta_d") = 0.0, py::arg("r_n") = 0.0, py::arg("seed") = 1,
       R"doc(
 Runs `trials` trials from algorithm.initial_state() against the true plant G0 (without the GIL):
   z_k = G0 (u_k + r) - r + d_k,  d_{k+1} = d_k + Delta_d,k,  y_k = z_k + n_k,
 Delta_d,k ~ N(0, r_delta_d), n_k ~ N(0, r_n) white, seeded. Returns a list of TrialRecord.)doc");
 
   // ---- the paper's design (Sections V-A, V-C) -----------------------------------------------
-  py::module_ paper = m.def_submodule("paper", "The paper's own design (Norrlof 2002, Sections V-A and V-C).");
+  py::module_ paper =
+      m.def_submodule("paper", "The paper's own design (Norrlof 2002, Sections V-A and V-C).");
   paper.attr("p0") = paper::p0;
   paper.attr("zeta") = paper::zeta;
   paper.attr("r_delta_d") = paper::r_delta_d;
@@ -558,15 +638,22 @@ Delta_d,k ~ N(0, r_delta_d), n_k ~ N(0, r_n) white, seeded. Returns a list of Tr
   paper.attr("l_shift") = paper::l_shift;
   paper.attr("kappa_infinity_stated") = paper::kappa_infinity_stated;
   paper.def("motor_model", &paper::motor_model, py::arg("motor"),
-            "Model (19) of motor 1, 2 or 3: 0.1 q^-1/(1 - 0.9 q^-1) (1, 2), 0.13 q^-1/(1 - 0.87 q^-1) (3).");
-  paper.def("weight_filter", &paper::weight_filter, "H of Section V-C (W_u^-1 = H H^T), also the Q filter of (14).");
-  paper.def("lq_weights", &paper::lq_weights, "zeta = 1e3, H = weight_filter(), Delta_G = 0.5 I (Section V-C).");
+            "Model (19) of motor 1, 2 or 3: 0.1 q^-1/(1 - 0.9 q^-1) (1, 2), 0.13 q^-1/(1 - 0.87 "
+            "q^-1) (3).");
+  paper.def("weight_filter", &paper::weight_filter,
+            "H of Section V-C (W_u^-1 = H H^T), also the Q filter of (14).");
+  paper.def("lq_weights", &paper::lq_weights,
+            "zeta = 1e3, H = weight_filter(), Delta_G = 0.5 I (Section V-C).");
   paper.def(
-      "kalman_options", [](const std::string& rule) { return paper::kalman_options(parse_rule(rule)); },
-      py::arg("rule") = "adaptive", "p0, r_n, r_Delta_d of Section V-C for this rule (fixed: kappa = 0.99).");
+      "kalman_options",
+      [](const std::string& rule) { return paper::kalman_options(parse_rule(rule)); },
+      py::arg("rule") = "adaptive",
+      "p0, r_n, r_Delta_d of Section V-C for this rule (fixed: kappa = 0.99).");
   paper.def(
-      "traditional_ilc", [](Eigen::Index n) { return std::make_shared<TraditionalIlc>(paper::traditional_ilc(n)); },
-      py::arg("n"), "The traditional ILC (14) of Section V-C: Q = H H^T (zero phase), L = 0.9 q^4.");
+      "traditional_ilc",
+      [](Eigen::Index n) { return std::make_shared<TraditionalIlc>(paper::traditional_ilc(n)); },
+      py::arg("n"),
+      "The traditional ILC (14) of Section V-C: Q = H H^T (zero phase), L = 0.9 q^4.");
 
   ilc::python::bind_app(m);
 }

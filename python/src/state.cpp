@@ -13,7 +13,8 @@ struct ViewBase {
 
 void require_idle(const PyState& s) {
   if (s.busy)
-    throw std::runtime_error("the learning state is being stepped in another thread; use one state per thread");
+    throw std::runtime_error(
+        "the learning state is being stepped in another thread; use one state per thread");
 }
 
 }  // namespace
@@ -48,8 +49,8 @@ py::array PyState::view(py::object self, char which) {
   if (!lease) lease = std::make_shared<Lease>();
   auto* base = new ViewBase{lease, self};
   py::capsule owner(base, [](void* p) { delete static_cast<ViewBase*>(p); });
-  py::array_t<double> a({static_cast<py::ssize_t>(v.size())}, {static_cast<py::ssize_t>(sizeof(double))},
-                        v.data(), owner);
+  py::array_t<double> a({static_cast<py::ssize_t>(v.size())},
+                        {static_cast<py::ssize_t>(sizeof(double))}, v.data(), owner);
   py::detail::array_proxy(a.ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
   return a;
 }

@@ -10,10 +10,10 @@
 // which the C++ code, having no views, never needs.
 #pragma once
 
-#include <ilc/algorithms.hpp>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 
+#include <ilc/algorithms.hpp>
 #include <memory>
 
 namespace ilc::python {

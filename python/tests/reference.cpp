@@ -3,9 +3,8 @@
 //   <key> <value> <value> ...      (None for an empty optional; matrices row by row)
 // The Python test runs the same computations through the bindings and compares bit for bit. The
 // signals are built from integers and powers of two, so that both sides form them exactly.
-#include <ilc/ilc.hpp>
-
 #include <cstdio>
+#include <ilc/ilc.hpp>
 #include <optional>
 #include <string>
 
@@ -30,7 +29,9 @@ void put(const std::string& key, const Matrix& m) {
     for (Eigen::Index j = 0; j < m.cols(); ++j) std::printf(" %a", m(i, j));
   std::printf("\n");
 }
-void put(const std::string& key, const std::vector<double>& v) { put(key, Vector(Eigen::Map<const Vector>(v.data(), static_cast<Eigen::Index>(v.size())))); }
+void put(const std::string& key, const std::vector<double>& v) {
+  put(key, Vector(Eigen::Map<const Vector>(v.data(), static_cast<Eigen::Index>(v.size()))));
+}
 void put_opt(const std::string& key, const std::optional<double>& v) {
   if (v)
     put(key, {*v});
@@ -57,7 +58,8 @@ void put_state(const std::string& key, const ilc::LearningState& s) {
 Vector signal(Eigen::Index n, int k) {
   Vector x(n);
   for (Eigen::Index t = 0; t < n; ++t)
-    x[t] = static_cast<double>((t * 37 + 13 * k + 11) % 101 - 50) / 64.0 / static_cast<double>(1 << k);
+    x[t] =
+        static_cast<double>((t * 37 + 13 * k + 11) % 101 - 50) / 64.0 / static_cast<double>(1 << k);
   return x;
 }
 Vector perturbation(Eigen::Index n, int k) {
@@ -108,7 +110,8 @@ int main() {
   put("shift_gain", ilc::shift_gain(0.9, 4, 8));
 
   // The LQ operators of Section V-C on both backends.
-  for (auto [name, backend] : {std::pair{"structured", ilc::Backend::structured}, std::pair{"dense", ilc::Backend::dense}}) {
+  for (auto [name, backend] : {std::pair{"structured", ilc::Backend::structured},
+                               std::pair{"dense", ilc::Backend::dense}}) {
     const auto lq = ilc::make_lq(G, ilc::paper::lq_weights(), n, backend);
     const std::string key = std::string("lq.") + name;
     put(key + ".control", lq->control(x));
@@ -118,11 +121,14 @@ int main() {
   }
 
   // The algorithms.
-  for (auto [bname, backend] : {std::pair{"structured", ilc::Backend::structured}, std::pair{"dense", ilc::Backend::dense}}) {
+  for (auto [bname, backend] : {std::pair{"structured", ilc::Backend::structured},
+                                std::pair{"dense", ilc::Backend::dense}}) {
     const auto lq = ilc::make_lq(G, ilc::paper::lq_weights(), n, backend);
-    for (auto [rname, rule] : {std::pair{"adaptive", ilc::GainRule::adaptive}, std::pair{"fixed", ilc::GainRule::fixed},
-                               std::pair{"kalman", ilc::GainRule::kalman}}) {
-      run_algorithm(std::string("kalman.") + bname + "." + rname, ilc::KalmanIlc(lq, ilc::paper::kalman_options(rule)));
+    for (auto [rname, rule] :
+         {std::pair{"adaptive", ilc::GainRule::adaptive}, std::pair{"fixed", ilc::GainRule::fixed},
+          std::pair{"kalman", ilc::GainRule::kalman}}) {
+      run_algorithm(std::string("kalman.") + bname + "." + rname,
+                    ilc::KalmanIlc(lq, ilc::paper::kalman_options(rule)));
     }
   }
   run_algorithm("traditional", ilc::paper::traditional_ilc(n));
@@ -130,11 +136,14 @@ int main() {
     constexpr Eigen::Index m = 12;
     Matrix P0(m, m);
     for (Eigen::Index i = 0; i < m; ++i)
-      for (Eigen::Index j = 0; j < m; ++j) P0(i, j) = i == j ? 1e4 : 1.0 / static_cast<double>(1 + (i > j ? i - j : j - i));
+      for (Eigen::Index j = 0; j < m; ++j)
+        P0(i, j) = i == j ? 1e4 : 1.0 / static_cast<double>(1 + (i > j ? i - j : j - i));
     const Matrix Rn = 5e-5 * Matrix::Identity(m, m);
     const Matrix Rd = 1e-6 * Matrix::Identity(m, m);
-    run_algorithm("full_covariance",
-                  ilc::FullCovarianceIlc(ilc::make_lq(G, ilc::paper::lq_weights(), m, ilc::Backend::dense), P0, Rn, Rd));
+    run_algorithm(
+        "full_covariance",
+        ilc::FullCovarianceIlc(ilc::make_lq(G, ilc::paper::lq_weights(), m, ilc::Backend::dense),
+                               P0, Rn, Rd));
   }
 
   // Design helpers.
@@ -143,7 +152,8 @@ int main() {
   put("design.kappa_infinity", {ilc::kappa_infinity(5e-5, 1e-6)});
   put("design.r_delta_d_for_kappa", {ilc::r_delta_d_for_kappa(5e-5, 0.1)});
   put("design.p_after", {ilc::p_after(7, 1e4, 5e-5, 1e-6)});
-  put("design.iterations_until_kappa_below", {static_cast<double>(ilc::iterations_until_kappa_below(0.2, 1e4, 5e-5, 1e-6))});
+  put("design.iterations_until_kappa_below",
+      {static_cast<double>(ilc::iterations_until_kappa_below(0.2, 1e4, 5e-5, 1e-6))});
   put("design.kappa_of", {ilc::kappa_of(3e-5, 5e-5)});
   put("design.p_next", {ilc::p_next(3e-5, 5e-5, 1e-6)});
 
@@ -160,7 +170,8 @@ int main() {
     const auto records = ilc::simulate(alg, ilc::TransferFunction({0.0, 0.12}, {1.0, -0.88}), o);
     for (std::size_t k = 0; k < records.size(); ++k) {
       put_report("simulate" + std::to_string(k), records[k].report);
-      put("simulate" + std::to_string(k) + ".true", {records[k].true_norm_inf, records[k].true_norm_2});
+      put("simulate" + std::to_string(k) + ".true",
+          {records[k].true_norm_inf, records[k].true_norm_2});
     }
   }
 
