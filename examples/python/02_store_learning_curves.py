@@ -6,7 +6,7 @@ machine of example 1 with one `ilc update` between each. Then opens the store wi
 (read-only), prints its history and plots |z_k|_2, |z_k|_inf and kappa_k per axis, and the
 learned input of the last trial next to the first.
 
-Run: python3 examples/python/02_store_learning_curves.py [--store S.db] [--ilc PATH] [--out DIR]
+Run: python3 examples/python/02_store_learning_curves.py [--store S.db] [--ilc PATH] [--out DIR] [--quick]
 (the tool is found as --ilc, else $ILC_CLI, else `ilc` on PATH, else build/apps/ilc/ilc)
 """
 
@@ -77,9 +77,11 @@ def main():
     ap.add_argument("--store", help="an existing store (default: make one in a temporary directory)")
     ap.add_argument("--ilc", help="the ilc tool, to make the store")
     ap.add_argument("--out", default=".", help="directory of the figure")
+    ap.add_argument("--quick", action="store_true", help="make the store with 5 trials instead of 10")
     a = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        path = pathlib.Path(a.store) if a.store else make_store(find_tool(a.ilc), pathlib.Path(tmp))
+        path = pathlib.Path(a.store) if a.store else make_store(find_tool(a.ilc), pathlib.Path(tmp),
+                                                                 trials=5 if a.quick else 10)
         with ilc.Store(str(path)) as store:
             history = store.history()
             last = store.iterations()[-1]

@@ -13,7 +13,7 @@ EXAMPLES = REPO / "examples" / "python"
 
 @pytest.mark.parametrize("script, args", [
     ("01_paper_simulation.py", ["--quick"]),
-    ("02_store_learning_curves.py", []),
+    ("02_store_learning_curves.py", ["--quick"]),
     ("03_design_study.py", ["--quick"]),
 ])
 def test_example_runs_and_writes_its_figure(tmp_path, ilc_cli, script, args):
