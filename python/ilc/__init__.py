@@ -6,12 +6,22 @@ make_lq, KalmanOptions, KalmanIlc (Algorithm 1 and its fixed-gain and Kalman var
 FullCovarianceIlc ((6a)-(6c)), TraditionalIlc ((14)), the design helpers of Section III
 (p_infinity, kappa_infinity, r_delta_d_for_kappa, ...), estimate_noise_variance, simulate, and
 ilc.paper (the design of Section V-C). ilc.Job reads job files with the tool's parser and
-ilc.Store reads a store written by `ilc update`.
+ilc.Store reads a store written by `ilc update`. InputLimits, DivergenceWatchdog and AxisLearner
+are the library's front-end pieces: z = y - r, the applied input, limits and watchdog per axis.
 
 Library errors (bad parameters, wrong lengths, NaN) raise ValueError with the library's message.
 """
 
 from ._ilc import (  # noqa: F401  (re-exported)
+    AxisLearner,
+    AxisState,
+    AxisUpdate,
+    ClipReport,
+    DivergenceWatchdog,
+    InputLimits,
+    WatchdogOptions,
+    WatchdogState,
+    WatchdogVerdict,
     FullCovarianceIlc,
     Job,
     KalmanIlc,

@@ -18,7 +18,10 @@ using ilc::python::to_vector;
 
 namespace ilc::python {
 void bind_app(py::module_& m);
-}
+void bind_safety(py::module_& m);
+py::list fields_to_python(const std::vector<NamedField>& fields);
+std::vector<NamedField> fields_from_python(const py::list& list);
+}  // namespace ilc::python
 
 namespace {
 
@@ -73,33 +76,16 @@ std::string report_repr(const TrialReport& r) {
          ", norm_2=" + repr_number(r.norm_2) + ")";
 }
 
-bool same_vector(const Vector& a, const Vector& b) {
-  return a.size() == b.size() && (a.array() == b.array()).all();
-}
-bool same_matrix(const Matrix& a, const Matrix& b) {
-  return a.rows() == b.rows() && a.cols() == b.cols() && (a.array() == b.array()).all();
-}
-
-bool states_equal(const LearningState& a, const LearningState& b) {
-  return a.iteration == b.iteration && a.p == b.p && same_vector(a.u, b.u) &&
-         same_vector(a.z_hat, b.z_hat) && same_matrix(a.P, b.P);
-}
-
+/// Pickles through the library's flatten()/restore_learning_state(), so that a member added to
+/// LearningState cannot be dropped here.
 py::tuple state_getstate(const LearningState& s) {
-  return py::make_tuple(1, s.iteration, to_numpy(Vector(s.u)), to_numpy(Vector(s.z_hat)), s.p, s.P);
+  return py::make_tuple(2, ilc::python::fields_to_python(flatten(s)));
 }
 
 LearningState state_setstate(const py::tuple& t) {
-  if (t.size() != 6 || t[0].cast<int>() != 1)
-    throw py::value_error(
-        "LearningState pickle: unknown format, expected (1, iteration, u, z_hat, p, P)");
-  LearningState s;
-  s.iteration = t[1].cast<long>();
-  s.u = to_vector(t[2].cast<DoubleArray>(), "u");
-  s.z_hat = to_vector(t[3].cast<DoubleArray>(), "z_hat");
-  s.p = t[4].cast<double>();
-  s.P = t[5].cast<Matrix>();
-  return s;
+  if (t.size() != 2 || t[0].cast<int>() != 2)
+    throw py::value_error("LearningState pickle: unknown format, expected (2, fields)");
+  return restore_learning_state(ilc::python::fields_from_python(t[1].cast<py::list>()));
 }
 
 /// step(): the signals are copied into the state's reused buffers and the library's step runs
@@ -115,7 +101,7 @@ TrialReport step(const LearningAlgorithm& alg, PyState& st, const DoubleArray& m
     py::gil_scoped_release release;
     ilc::python::copy_into(measured, st.measured);
     if (applied) ilc::python::copy_into(*applied, st.applied);
-    r = alg.step(s, st.measured, applied ? &st.applied : nullptr);
+    r = alg.step(s, st.measured, applied ? &st.applied : nullptr, st.workspace);
   } catch (...) {
     st.busy = false;
     throw;
@@ -446,8 +432,7 @@ A state must not be stepped or read by two threads at once (RuntimeError).)doc")
           "__deepcopy__", [](const PyState& s, py::dict) { return PyState(s.get()); },
           py::arg("memo"))
       .def(
-          "__eq__",
-          [](const PyState& a, const PyState& b) { return states_equal(a.get(), b.get()); },
+          "__eq__", [](const PyState& a, const PyState& b) { return a.get() == b.get(); },
           py::is_operator())
       .def("__repr__",
            [](const PyState& st) {
@@ -474,9 +459,9 @@ u is added to the reference of the closed loop (Fig. 3); measured is z_k = y_k -
       .def(
           "validate", [](const LearningAlgorithm& a, const PyState& s) { a.validate(s.get()); },
           py::arg("state"), "Raises ValueError unless the (restored) state fits this design.")
-      .def("step", &step, py::arg("state"), py::arg("measured"), py::arg("applied") = py::none(),
+      .def("step", &step, py::arg("state"), py::arg("z"), py::arg("applied") = py::none(),
            R"doc(
-Given z_k measured in trial k, moves state to trial k+1 (state.u becomes u_{k+1}) and returns the
+Given the error z_k = y_k - r of trial k, moves state to trial k+1 (state.u becomes u_{k+1}) and returns the
 TrialReport. applied is the input actually applied in trial k when it differs from state.u (clipped,
 edited); the estimator then uses it in (5). Runs without the GIL. Raises ValueError with the
 library's message (wrong length, NaN, a state that does not fit) and leaves the state unchanged.)doc");
@@ -655,5 +640,6 @@ Delta_d,k ~ N(0, r_delta_d), n_k ~ N(0, r_n) white, seeded. Returns a list of Tr
       py::arg("n"),
       "The traditional ILC (14) of Section V-C: Q = H H^T (zero phase), L = 0.9 q^4.");
 
+  ilc::python::bind_safety(m);
   ilc::python::bind_app(m);
 }

@@ -40,8 +40,10 @@ class PyState {
   /// A read-only numpy view of u (which = 'u') or z_hat ('z'); `self` is kept alive by it.
   static py::array view(py::object self, char which);
 
-  /// Reused memory for the signals of a step (no allocation per step at fixed n).
+  /// Reused memory for the signals of a step and the step's scratch (no allocation per step at
+  /// fixed n). After a step the workspace holds u_k and z_hat_k (swapped out of the state).
   Vector measured, applied;
+  StepWorkspace workspace;
   /// Set while a step on this state runs without the GIL.
   bool busy = false;
 
