@@ -131,3 +131,15 @@ def test_other_dtypes_are_converted():
     assert alg.step(a, y) == alg.step(b, y.astype(float))
     assert a == b
     assert alg.step(a, list(map(float, y))) == alg.step(b, y.astype(np.float32))
+
+
+def test_pickles_through_the_librarys_flatten():
+    # The pickle holds the library's named fields (state_io.hpp), so a member added to the C++
+    # state cannot be dropped by the binding.
+    s = ALGS["full_covariance"].initial_state()
+    ALGS["full_covariance"].step(s, y_of(8, 0))
+    state = s.__getstate__()
+    assert state[0] == 2
+    assert [f[0] for f in state[1]] == ["iteration", "u", "z_hat", "p", "P"]
+    with pytest.raises(ValueError, match="field"):
+        ilc.LearningState.__new__(ilc.LearningState).__setstate__((2, state[1][:-1]))
