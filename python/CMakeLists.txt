@@ -51,9 +51,13 @@ if(ILC_BUILD_TESTS)
   if(ILC_SANITIZE)
     # The interpreter is not instrumented: the sanitizer runtime is preloaded for the module.
     # Leak checking is off (CPython keeps its objects at exit by design).
+    # libstdc++ is preloaded with it: the interpreter does not link it, and ASan's __cxa_throw
+    # interceptor must find the real one when it starts.
     execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libasan.so OUTPUT_VARIABLE _asan
                     OUTPUT_STRIP_TRAILING_WHITESPACE)
-    list(APPEND _ilc_py_env "LD_PRELOAD=${_asan}" "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1"
+    execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libstdc++.so OUTPUT_VARIABLE _stdcxx
+                    OUTPUT_STRIP_TRAILING_WHITESPACE)
+    list(APPEND _ilc_py_env "LD_PRELOAD=${_asan} ${_stdcxx}" "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1"
          "UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1")
   endif()
   set_tests_properties(python_tests PROPERTIES LABELS python TIMEOUT 300 ENVIRONMENT "${_ilc_py_env}")
