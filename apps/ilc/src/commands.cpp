@@ -185,7 +185,7 @@ int run_init(const InitOptions& o, std::ostream& out, std::ostream& err) {
         << o.out.string() << " again\n";
     return exit_ok;
   }
-  Store::create(o.store, text, o.job.string(), names, algorithms, references);
+  Store::create(o.store, text, o.job.string(), names, algorithms, references, n);
   write_signals(o.out, names, u0, time_step(job));
   out << "initialised " << o.store.string() << ": " << job.axes.size() << " axes, " << n << " samples; wrote u0 to "
       << o.out.string() << "\n";
@@ -230,6 +230,12 @@ int run_update(const UpdateOptions& o, std::ostream& out, std::ostream& err) {
         return exit_ok;
       }
     }
+
+    // The measured data of an earlier trial: a mistake, not a new trial.
+    if (const auto same = o.force ? std::nullopt : store.find_measured(hash, measured))
+      throw InputError(o.measured.string() + ": the measured data equal those of trial " +
+                       std::to_string(same->iteration) + " (recorded " + same->recorded_at +
+                       "), expected the data of a new trial (use --force to record them anyway)");
 
     std::vector<AxisRecord> current;
     if (last) current = store.load(last->trial, static_cast<int>(axes), false);
@@ -347,7 +353,7 @@ int run_update(const UpdateOptions& o, std::ostream& out, std::ostream& err) {
 }
 
 int run_history(const HistoryOptions& o, std::ostream& out, std::ostream&) {
-  Store store(o.store);
+  Store store(o.store, Store::Access::read_only);
   const auto rows = store.history();
   if (o.json) {
     out << "[";
@@ -394,7 +400,7 @@ int run_history(const HistoryOptions& o, std::ostream& out, std::ostream&) {
 }
 
 int run_export(const ExportOptions& o, std::ostream& out, std::ostream&) {
-  Store store(o.store);
+  Store store(o.store, Store::Access::read_only);
   const OpenedJob opened = open_job(store);
   const Job& job = opened.job;
   const auto trial = store.trial_at(o.iteration);

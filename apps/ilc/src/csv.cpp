@@ -25,14 +25,15 @@ std::string join(const std::vector<std::string>& names) {
   std::string out;
   for (const auto& n : names) {
     if (!out.empty()) out += ", ";
-    out += n;
+    out += escaped(n);
   }
   return out;
 }
 
+// A value from the file, quoted for a message: at most 40 bytes of it, control bytes escaped.
 std::string shown(std::string_view s) {
   constexpr std::size_t max_len = 40;
-  std::string out(s.substr(0, max_len));
+  std::string out = escaped(s.substr(0, max_len));
   if (s.size() > max_len) out += "...";
   return "'" + out + "'";
 }
@@ -47,11 +48,16 @@ unsigned worker_count(Eigen::Index n) {
   return std::clamp(std::thread::hardware_concurrency(), 1u, 8u);
 }
 
-// Narrows the field [a, b) to its number: blanks around it and a leading '+' dropped.
-void trim_number(const char*& a, const char*& b) {
+// Narrows the field [a, b) to its number: blanks around it and a leading '+' dropped. False
+// when a second sign follows the '+' ("+-0.001", "++1"): from_chars would take the '-'.
+bool trim_number(const char*& a, const char*& b) {
   while (a < b && is_blank(*a)) ++a;
   while (b > a && is_blank(b[-1])) --b;
-  if (a < b && *a == '+') ++a;
+  if (a < b && *a == '+') {
+    ++a;
+    if (a < b && (*a == '-' || *a == '+')) return false;
+  }
+  return true;
 }
 
 // Parses one well-formed line of ncols numbers into dest at row; false on anything unusual.
@@ -64,7 +70,7 @@ bool parse_line_fast(const char* f, const char* line_end, std::size_t ncols, con
     if ((fe == line_end) != (c + 1 == ncols)) return false;
     const char* a = f;
     const char* b = fe;
-    trim_number(a, b);
+    if (!trim_number(a, b)) return false;
     double v = 0.0;
     auto res = std::from_chars(a, b, v);
     if (a == b || res.ec != std::errc() || res.ptr != b || !std::isfinite(v)) return false;
@@ -125,85 +131,77 @@ bool parse_rows_parallel(const char* p, const char* end, Eigen::Index n, std::si
 
 }  // namespace
 
-std::vector<Eigen::VectorXd> parse_signals(std::string_view text, const std::string& source,
-                                           const std::vector<std::string>& axes, Eigen::Index n,
-                                           bool all_required) {
-  auto where = [&](std::size_t line, std::size_t col) {
+namespace {
+
+// "<source>:<line>:<column>: " for messages.
+struct Where {
+  std::string source;
+  std::string operator()(std::size_t line, std::size_t col) const {
     return source + ":" + std::to_string(line) + ":" + std::to_string(col) + ": ";
-  };
-  const std::string expected_header = "a header line naming the columns (" + join(axes) + ")";
-  // A UTF-8 byte order mark is tolerated (spreadsheets write one).
-  if (text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);
-  if (trim(text).empty() || text.find_first_not_of(" \t\r\n") == std::string_view::npos)
-    throw InputError(source + ":1:1: empty file, expected " + expected_header + " and " +
-                     std::to_string(n) + " rows of numbers");
-
-  const char* const begin = text.data();
-  const char* const end = begin + text.size();
-  const char* p = begin;
-  std::size_t line = 1;
-
-  // Header.
-  const char* eol = static_cast<const char*>(std::memchr(p, '\n', static_cast<std::size_t>(end - p)));
-  if (!eol) eol = end;
-  std::string_view header(p, static_cast<std::size_t>(eol - p));
-  std::vector<int> column_axis;  // per CSV column: axis index, -1 for time
-  std::vector<bool> seen(axes.size(), false);
-  {
-    std::size_t pos = 0;
-    std::size_t col_index = 0;
-    while (true) {
-      std::size_t comma = header.find(',', pos);
-      std::string_view raw = header.substr(pos, comma == std::string_view::npos ? std::string_view::npos : comma - pos);
-      std::string_view name = trim(raw);
-      if (name.size() >= 2 && name.front() == '"' && name.back() == '"') name = name.substr(1, name.size() - 2);
-      const std::size_t col = pos + 1 + static_cast<std::size_t>(raw.find_first_not_of(" \t") == std::string_view::npos ? 0 : raw.find_first_not_of(" \t"));
-      if (parse_number(name))
-        throw InputError(where(1, col) + "missing header: found the number " + shown(name) +
-                         ", expected " + expected_header);
-      if (name.empty())
-        throw InputError(where(1, col) + "empty column name in the header, expected " + expected_header);
-      int axis = -2;
-      if (name == "time" && col_index == 0) {
-        axis = -1;
-      } else {
-        for (std::size_t a = 0; a < axes.size(); ++a)
-          if (axes[a] == name) axis = static_cast<int>(a);
-        if (axis == -2) {
-          if (name == "time")
-            throw InputError(where(1, col) + "column 'time' must be the first column");
-          throw InputError(where(1, col) + "unknown column " + shown(name) +
-                           ", expected one of the job's axes (" + join(axes) + ")");
-        }
-        if (seen[static_cast<std::size_t>(axis)])
-          throw InputError(where(1, col) + "column " + shown(name) + " appears twice");
-        seen[static_cast<std::size_t>(axis)] = true;
-      }
-      column_axis.push_back(axis);
-      ++col_index;
-      if (comma == std::string_view::npos) break;
-      pos = comma + 1;
-    }
-    for (std::size_t a = 0; a < axes.size(); ++a)
-      if (!seen[a] && all_required)
-        throw InputError(where(1, 1) + "missing column '" + axes[a] + "' for axis " + axes[a] +
-                         ", expected " + expected_header);
   }
+};
 
-  std::vector<Eigen::VectorXd> out(axes.size());
+// The header line: per CSV column the axis it holds (-1: the time column).
+struct Header {
+  std::vector<int> column_axis;
+  std::vector<bool> seen;  // per axis
+};
+
+Header parse_header(std::string_view header, const Where& where, const std::vector<std::string>& axes,
+                    bool all_required, const std::string& expected_header) {
+  Header h;
+  h.seen.assign(axes.size(), false);
+  std::size_t pos = 0;
+  std::size_t col_index = 0;
+  while (true) {
+    std::size_t comma = header.find(',', pos);
+    std::string_view raw = header.substr(pos, comma == std::string_view::npos ? std::string_view::npos : comma - pos);
+    std::string_view name = trim(raw);
+    if (name.size() >= 2 && name.front() == '"' && name.back() == '"') name = name.substr(1, name.size() - 2);
+    const std::size_t first = raw.find_first_not_of(" \t");
+    const std::size_t col = pos + 1 + (first == std::string_view::npos ? 0 : first);
+    if (parse_number(name))
+      throw InputError(where(1, col) + "missing header: found the number " + shown(name) + ", expected " +
+                       expected_header);
+    if (name.empty()) throw InputError(where(1, col) + "empty column name in the header, expected " + expected_header);
+    int axis = -2;
+    if (name == "time" && col_index == 0) {
+      axis = -1;
+    } else {
+      for (std::size_t a = 0; a < axes.size(); ++a)
+        if (axes[a] == name) axis = static_cast<int>(a);
+      if (axis == -2) {
+        if (name == "time") throw InputError(where(1, col) + "column 'time' must be the first column");
+        throw InputError(where(1, col) + "unknown column " + shown(name) + ", expected one of the job's axes (" +
+                         join(axes) + ")");
+      }
+      if (h.seen[static_cast<std::size_t>(axis)])
+        throw InputError(where(1, col) + "column " + shown(name) + " appears twice");
+      h.seen[static_cast<std::size_t>(axis)] = true;
+    }
+    h.column_axis.push_back(axis);
+    ++col_index;
+    if (comma == std::string_view::npos) break;
+    pos = comma + 1;
+  }
   for (std::size_t a = 0; a < axes.size(); ++a)
-    if (seen[a]) out[a].resize(n);
-  std::vector<double*> dest(column_axis.size(), nullptr);
-  for (std::size_t c = 0; c < column_axis.size(); ++c)
-    if (column_axis[c] >= 0) dest[c] = out[static_cast<std::size_t>(column_axis[c])].data();
-  const std::size_t ncols = column_axis.size();
+    if (!h.seen[a] && all_required)
+      throw InputError(where(1, 1) + "missing column '" + escaped(axes[a]) + "' for axis " + escaped(axes[a]) +
+                       ", expected " + expected_header);
+  return h;
+}
 
-  p = eol < end ? eol + 1 : end;
-  if (parse_rows_parallel(p, end, n, ncols, dest)) return out;
+// The data rows [p, end) (line 2 on): exactly n lines of ncols numbers, blank lines only at the
+// end. Fast path first (several threads for large files); on anything unusual the sequential
+// parser finds and reports the exact error.
+void parse_rows(const char* p, const char* const end, const Where& where, Eigen::Index n, std::size_t ncols,
+                const std::vector<double*>& dest) {
+  if (parse_rows_parallel(p, end, n, ncols, dest)) return;
   Eigen::Index row = 0;
+  std::size_t line = 1;
   while (p < end) {
     ++line;
-    eol = static_cast<const char*>(std::memchr(p, '\n', static_cast<std::size_t>(end - p)));
+    const char* eol = static_cast<const char*>(std::memchr(p, '\n', static_cast<std::size_t>(end - p)));
     if (!eol) eol = end;
     const char* line_start = p;
     const char* line_end = eol;
@@ -215,12 +213,11 @@ std::vector<Eigen::VectorXd> parse_signals(std::string_view text, const std::str
       const char* rest = eol;
       while (rest < end && (*rest == '\n' || *rest == '\r' || is_blank(*rest))) ++rest;
       if (rest == end) break;
-      throw InputError(where(line, 1) + "blank line, expected " + std::to_string(ncols) +
-                       " comma-separated numbers");
+      throw InputError(where(line, 1) + "blank line, expected " + std::to_string(ncols) + " comma-separated numbers");
     }
     if (row == n)
-      throw InputError(where(line, 1) + "more than " + std::to_string(n) +
-                       " data rows, expected exactly " + std::to_string(n) + " (samples in the job)");
+      throw InputError(where(line, 1) + "more than " + std::to_string(n) + " data rows, expected exactly " +
+                       std::to_string(n) + " (samples in the job)");
     std::size_t c = 0;
     const char* f = line_start;
     while (true) {
@@ -231,17 +228,19 @@ std::vector<Eigen::VectorXd> parse_signals(std::string_view text, const std::str
                          " fields, expected " + std::to_string(ncols) + " as in the header");
       const char* a = f;
       const char* b = fe;
-      trim_number(a, b);
+      const bool single_sign = trim_number(a, b);
+      const char* field = f;  // the field without its blanks, for messages
+      while (field < b && is_blank(*field)) ++field;
+      const std::string_view text(field, static_cast<std::size_t>(b - field));
       double v = 0.0;
       auto res = std::from_chars(a, b, v);
-      if (a == b)
-        throw InputError(where(line, column_of(line_start, f)) + "empty field, expected a number");
-      if (res.ec == std::errc::result_out_of_range || (res.ec == std::errc() && res.ptr == b && !std::isfinite(v)))
-        throw InputError(where(line, column_of(line_start, a)) + "value " +
-                         shown(std::string_view(a, static_cast<std::size_t>(b - a))) +
+      if (a == b && single_sign) throw InputError(where(line, column_of(line_start, f)) + "empty field, expected a number");
+      if (single_sign &&
+          (res.ec == std::errc::result_out_of_range || (res.ec == std::errc() && res.ptr == b && !std::isfinite(v))))
+        throw InputError(where(line, column_of(line_start, field)) + "value " + shown(text) +
                          " is not finite, expected a finite number");
-      if (res.ec != std::errc() || res.ptr != b)
-        throw InputError(where(line, column_of(line_start, a)) + shown(std::string_view(a, static_cast<std::size_t>(b - a))) +
+      if (!single_sign || res.ec != std::errc() || res.ptr != b)
+        throw InputError(where(line, column_of(line_start, field)) + shown(text) +
                          " is not a number, expected a decimal number");
       if (dest[c]) dest[c][row] = v;
       ++c;
@@ -249,21 +248,63 @@ std::vector<Eigen::VectorXd> parse_signals(std::string_view text, const std::str
       f = fe + 1;
     }
     if (c < ncols)
-      throw InputError(where(line, column_of(line_start, line_end) ) + std::to_string(c) +
-                       " fields, expected " + std::to_string(ncols) + " as in the header");
+      throw InputError(where(line, column_of(line_start, line_end)) + std::to_string(c) + " fields, expected " +
+                       std::to_string(ncols) + " as in the header");
     ++row;
     p = eol < end ? eol + 1 : end;
   }
   if (row < n)
-    throw InputError(where(line, 1) + std::to_string(row) + " data rows, expected " +
-                     std::to_string(n) + " (samples in the job)");
+    throw InputError(where(line, 1) + std::to_string(row) + " data rows, expected " + std::to_string(n) +
+                     " (samples in the job)");
+}
+
+}  // namespace
+
+std::vector<Eigen::VectorXd> parse_signals(std::string_view text, const std::string& source,
+                                           const std::vector<std::string>& axes, Eigen::Index n,
+                                           bool all_required) {
+  const Where where{escaped(source)};
+  const std::string expected_header = "a header line naming the columns (" + join(axes) + ")";
+  // A UTF-8 byte order mark is tolerated (spreadsheets write one).
+  if (text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);
+  if (trim(text).empty() || text.find_first_not_of(" \t\r\n") == std::string_view::npos)
+    throw InputError(where.source + ":1:1: empty file, expected " + expected_header + " and " + std::to_string(n) +
+                     " rows of numbers");
+
+  const char* const begin = text.data();
+  const char* const end = begin + text.size();
+  const char* eol = static_cast<const char*>(std::memchr(begin, '\n', text.size()));
+  if (!eol) eol = end;
+  const Header header =
+      parse_header(std::string_view(begin, static_cast<std::size_t>(eol - begin)), where, axes, all_required,
+                   expected_header);
+
+  std::vector<Eigen::VectorXd> out(axes.size());
+  for (std::size_t a = 0; a < axes.size(); ++a)
+    if (header.seen[a]) out[a].resize(n);
+  std::vector<double*> dest(header.column_axis.size(), nullptr);
+  for (std::size_t c = 0; c < header.column_axis.size(); ++c)
+    if (header.column_axis[c] >= 0) dest[c] = out[static_cast<std::size_t>(header.column_axis[c])].data();
+  parse_rows(eol < end ? eol + 1 : end, end, where, n, header.column_axis.size(), dest);
   return out;
+}
+
+std::size_t signal_file_bound(const std::vector<std::string>& axes, Eigen::Index n) {
+  std::size_t names = 0;
+  for (const auto& a : axes) names += a.size();
+  const std::size_t columns = axes.size() + 1;  // and a time column
+  const std::size_t header = 4096 + 8 * (names + 8 + columns);
+  return header + (static_cast<std::size_t>(std::max<Eigen::Index>(n, 0)) + 1) * columns * max_field_bytes;
 }
 
 std::vector<Eigen::VectorXd> read_signals(const std::filesystem::path& path,
                                           const std::vector<std::string>& axes, Eigen::Index n,
                                           bool all_required) {
-  const MappedFile file(path);
+  const std::size_t bound = signal_file_bound(axes, n);
+  const MappedFile file(path, bound,
+                        "a signal file of a header and " + std::to_string(n) + " rows of at most " +
+                            std::to_string(axes.size() + 1) + " numbers (" + std::to_string(max_field_bytes) +
+                            " bytes a field)");
   return parse_signals(file.text(), path.string(), axes, n, all_required);
 }
 

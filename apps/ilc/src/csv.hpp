@@ -20,7 +20,17 @@ std::vector<Eigen::VectorXd> parse_signals(std::string_view text, const std::str
                                            const std::vector<std::string>& axes, Eigen::Index n,
                                            bool all_required = true);
 
-/// Reads and parses a signal file.
+/// The longest field a signal file may hold, blanks included (a shortest round-trip double has
+/// at most 24 characters).
+inline constexpr std::size_t max_field_bytes = 128;
+
+/// The most bytes a signal file of n rows for these axes may have: a header of the names plus
+/// (n + 1) rows of (axes + 1) fields of max_field_bytes. Reading stops there.
+std::size_t signal_file_bound(const std::vector<std::string>& axes, Eigen::Index n);
+
+/// Reads and parses a signal file, at most signal_file_bound(axes, n) bytes of it (a larger
+/// file, `/dev/zero` or an endless FIFO is an InputError); devices and FIFOs are read, never
+/// mapped.
 std::vector<Eigen::VectorXd> read_signals(const std::filesystem::path& path,
                                           const std::vector<std::string>& axes, Eigen::Index n,
                                           bool all_required = true);

@@ -2,7 +2,9 @@
 
 #include "errors.hpp"
 
+#include <algorithm>
 #include <cerrno>
+#include <cstdint>
 #include <csignal>
 #include <cstdlib>
 #include <cstring>
@@ -23,37 +25,109 @@ std::filesystem::path parent_or_dot(const std::filesystem::path& path) {
 
 }  // namespace
 
-std::string read_file(const std::filesystem::path& path) {
-  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) throw InputError(path.string() + ": cannot open (" + errno_text() + ")");
-  struct stat st {};
-  if (::fstat(fd, &st) != 0 || S_ISDIR(st.st_mode)) {
-    ::close(fd);
-    throw InputError(path.string() + ": is a directory, expected a file");
-  }
+namespace {
+
+[[noreturn]] void too_large(const std::filesystem::path& path, std::size_t max_bytes, const std::string& what) {
+  throw InputError(escaped(path.string()) + ": larger than " + std::to_string(max_bytes) + " bytes, expected " + what);
+}
+
+// Reads fd to its end or to max_bytes + 1 bytes, whichever comes first. A device or FIFO that
+// sends a NUL byte is refused at once (no text file holds one): `/dev/zero` fails in
+// microseconds instead of filling the bound.
+std::string read_bounded(int fd, const std::filesystem::path& path, std::size_t max_bytes, const std::string& what,
+                         bool regular, std::size_t size_hint) {
   std::string data;
-  if (st.st_size > 0) data.reserve(static_cast<std::size_t>(st.st_size));
+  if (regular) data.reserve(std::min(size_hint, max_bytes));
   char buf[1 << 16];
   for (;;) {
-    ssize_t got = ::read(fd, buf, sizeof buf);
+    const std::size_t want = std::min(sizeof buf, max_bytes + 1 - std::min(data.size(), max_bytes + 1));
+    if (want == 0) too_large(path, max_bytes, what);
+    ssize_t got = ::read(fd, buf, want);
     if (got < 0) {
       if (errno == EINTR) continue;
-      std::string why = errno_text();
-      ::close(fd);
-      throw InputError(path.string() + ": cannot read (" + why + ")");
+      throw InputError(escaped(path.string()) + ": cannot read (" + errno_text() + ")");
     }
     if (got == 0) break;
+    if (!regular) {
+      if (const void* nul = std::memchr(buf, '\0', static_cast<std::size_t>(got)))
+        throw InputError(escaped(path.string()) + ": byte " +
+                         std::to_string(data.size() + static_cast<std::size_t>(static_cast<const char*>(nul) - buf) + 1) +
+                         " is a NUL, expected " + what);
+    }
     data.append(buf, static_cast<std::size_t>(got));
   }
-  ::close(fd);
+  if (data.size() > max_bytes) too_large(path, max_bytes, what);
   return data;
 }
 
-MappedFile::MappedFile(const std::filesystem::path& path) {
-  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) throw InputError(path.string() + ": cannot open (" + errno_text() + ")");
+// Opens path for reading: never blocks on a FIFO without a writer, refuses directories.
+int open_for_reading(const std::filesystem::path& path, struct stat& st) {
+  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
+  if (fd < 0) throw InputError(escaped(path.string()) + ": cannot open (" + errno_text() + ")");
+  if (::fstat(fd, &st) != 0 || S_ISDIR(st.st_mode)) {
+    ::close(fd);
+    throw InputError(escaped(path.string()) + ": is a directory, expected a file");
+  }
+  // Blocking reads from here on (a FIFO waits for its writer's data like any reader would).
+  const int flags = ::fcntl(fd, F_GETFL);
+  if (flags >= 0) ::fcntl(fd, F_SETFL, flags & ~O_NONBLOCK);
+  return fd;
+}
+
+}  // namespace
+
+std::string escaped(std::string_view s) {
+  static const char hex[] = "0123456789abcdef";
+  std::string out;
+  out.reserve(s.size());
+  for (char ch : s) {
+    const auto c = static_cast<unsigned char>(ch);
+    switch (c) {
+      case '\t': out += "\\t"; break;
+      case '\r': out += "\\r"; break;
+      case '\n': out += "\\n"; break;
+      case '\\': out += "\\\\"; break;
+      default:
+        if (c < 0x20 || c == 0x7f) {
+          out += "\\x";
+          out += hex[c >> 4];
+          out += hex[c & 15];
+        } else {
+          out += ch;
+        }
+    }
+  }
+  return out;
+}
+
+std::string read_file(const std::filesystem::path& path, std::size_t max_bytes, const std::string& what) {
   struct stat st {};
-  if (::fstat(fd, &st) == 0 && S_ISREG(st.st_mode) && st.st_size >= (1 << 20)) {
+  int fd = open_for_reading(path, st);
+  const bool regular = S_ISREG(st.st_mode);
+  if (regular && static_cast<std::uint64_t>(st.st_size) > max_bytes) {
+    ::close(fd);
+    too_large(path, max_bytes, what);
+  }
+  try {
+    std::string data = read_bounded(fd, path, max_bytes, what, regular, static_cast<std::size_t>(st.st_size));
+    ::close(fd);
+    return data;
+  } catch (...) {
+    ::close(fd);
+    throw;
+  }
+}
+
+MappedFile::MappedFile(const std::filesystem::path& path, std::size_t max_bytes, const std::string& what) {
+  struct stat st {};
+  int fd = open_for_reading(path, st);
+  const bool regular = S_ISREG(st.st_mode);
+  if (regular && static_cast<std::uint64_t>(st.st_size) > max_bytes) {
+    ::close(fd);
+    too_large(path, max_bytes, what);
+  }
+  // Only a regular file of known size is mapped: a device or FIFO has no size to bound a map.
+  if (regular && st.st_size >= (1 << 20)) {
     void* p = ::mmap(nullptr, static_cast<std::size_t>(st.st_size), PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
     if (p != MAP_FAILED) {
       data_ = static_cast<const char*>(p);
@@ -61,8 +135,15 @@ MappedFile::MappedFile(const std::filesystem::path& path) {
       ::madvise(p, size_, MADV_SEQUENTIAL);
     }
   }
+  if (!data_) {
+    try {
+      copy_ = read_bounded(fd, path, max_bytes, what, regular, static_cast<std::size_t>(st.st_size));
+    } catch (...) {
+      ::close(fd);
+      throw;
+    }
+  }
   ::close(fd);
-  if (!data_) copy_ = read_file(path);
 }
 
 MappedFile::~MappedFile() {

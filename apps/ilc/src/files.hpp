@@ -8,14 +8,30 @@
 
 namespace ilc::app {
 
-/// The contents of a file. Throws InputError when it cannot be opened (missing, a directory).
-std::string read_file(const std::filesystem::path& path);
+/// The default bound of read_file: no job or signal file of a sane size comes near it.
+inline constexpr std::size_t default_max_file_bytes = std::size_t{64} << 20;
 
-/// A file mapped read-only into memory (the whole of it, prefaulted): parsing a large signal
-/// file this way avoids copying it. Throws InputError like read_file.
+/// The contents of a file, at most max_bytes of them: a larger file (or a device or FIFO that
+/// delivers more) throws InputError "<path>: larger than <max_bytes> bytes, expected ...", as
+/// does a file that cannot be opened (missing, a directory). `what` names the expected contents
+/// in that message ("a job file").
+std::string read_file(const std::filesystem::path& path,
+                      std::size_t max_bytes = default_max_file_bytes,
+                      const std::string& what = "a smaller file");
+
+/// s fit for a one-line message: printable ASCII and UTF-8 kept, control bytes, NUL, DEL and
+/// backslashes written as \xNN (\t, \r, \n, \\ for the common ones).
+std::string escaped(std::string_view s);
+
+/// A file read for parsing, at most max_bytes: a large regular file is mapped read-only into
+/// memory (the whole of it, prefaulted), which avoids copying it; anything else (a small file,
+/// a device, a FIFO, a pipe) is read with the bound, and never mapped. Throws InputError like
+/// read_file.
 class MappedFile {
  public:
-  explicit MappedFile(const std::filesystem::path& path);
+  explicit MappedFile(const std::filesystem::path& path,
+                      std::size_t max_bytes = default_max_file_bytes,
+                      const std::string& what = "a smaller file");
   ~MappedFile();
   MappedFile(const MappedFile&) = delete;
   MappedFile& operator=(const MappedFile&) = delete;

@@ -4,8 +4,28 @@
 
 namespace ilc::app {
 
-Database::Database(const std::filesystem::path& path, bool create) : path_(path.string()) {
-  int flags = SQLITE_OPEN_READWRITE | (create ? SQLITE_OPEN_CREATE : 0) | SQLITE_OPEN_NOMUTEX;
+namespace {
+
+bool damaged_file(int rc) {
+  const int primary = rc & 0xff;
+  return primary == SQLITE_CORRUPT || primary == SQLITE_NOTADB;
+}
+
+std::string sqlite_message(sqlite3* db, int rc) {
+  std::string msg = sqlite3_errmsg(db);
+  if (damaged_file(rc)) msg = "the store is damaged: " + msg;
+  return msg;
+}
+
+}  // namespace
+
+Database::Database(const std::filesystem::path& path, Mode mode) : path_(path.string()) {
+  int flags = SQLITE_OPEN_NOMUTEX;
+  switch (mode) {
+    case Mode::read_write: flags |= SQLITE_OPEN_READWRITE; break;
+    case Mode::read_only: flags |= SQLITE_OPEN_READONLY; break;
+    case Mode::create: flags |= SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE; break;
+  }
   int rc = sqlite3_open_v2(path_.c_str(), &db_, flags, nullptr);
   if (rc != SQLITE_OK) {
     std::string msg = db_ ? sqlite3_errmsg(db_) : sqlite3_errstr(rc);
@@ -20,13 +40,17 @@ Database::Database(const std::filesystem::path& path, bool create) : path_(path.
 Database::~Database() { sqlite3_close(db_); }
 
 void Database::fail(const std::string& what) const {
+  const int rc = sqlite3_extended_errcode(db_);
+  if (damaged_file(rc))
+    throw Failure(path_ + ": the store is damaged: " + what + " (SQLite: " + sqlite3_errmsg(db_) + ")");
   throw Failure(path_ + ": " + what + " (SQLite: " + sqlite3_errmsg(db_) + ")");
 }
 
 void Database::exec(const std::string& sql) {
   char* err = nullptr;
   if (sqlite3_exec(db_, sql.c_str(), nullptr, nullptr, &err) != SQLITE_OK) {
-    std::string msg = err ? err : "unknown error";
+    std::string msg = err ? err : sqlite_message(db_, sqlite3_extended_errcode(db_));
+    if (err && damaged_file(sqlite3_extended_errcode(db_))) msg = "the store is damaged: " + msg;
     sqlite3_free(err);
     throw Failure(path_ + ": " + msg + " (in: " + sql.substr(0, 60) + ")");
   }

@@ -15,8 +15,13 @@ class Statement;
 
 class Database {
  public:
-  /// Opens an existing file read-write (create = false) or creates it. Throws Failure.
-  Database(const std::filesystem::path& path, bool create);
+  enum class Mode {
+    read_write,  ///< an existing file, read and written
+    read_only,   ///< an existing file, never written (SQLITE_OPEN_READONLY)
+    create,      ///< a new file
+  };
+  /// Opens the file in the given mode. Throws Failure.
+  Database(const std::filesystem::path& path, Mode mode);
   ~Database();
   Database(const Database&) = delete;
   Database& operator=(const Database&) = delete;
@@ -26,6 +31,8 @@ class Database {
   std::int64_t last_insert_rowid() const;
   sqlite3* handle() const { return db_; }
   const std::string& path() const { return path_; }
+  /// Throws Failure "<path>: <what> (SQLite: <message>)"; when SQLite reports a malformed
+  /// file (SQLITE_CORRUPT, SQLITE_NOTADB) the message says that the store is damaged.
   [[noreturn]] void fail(const std::string& what) const;
 
  private:

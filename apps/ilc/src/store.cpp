@@ -12,6 +12,9 @@
 #include <ctime>
 #include <fcntl.h>
 #include <unistd.h>
+#include <xxhash.h>
+
+#include <map>
 
 namespace ilc::app {
 namespace {
@@ -46,42 +49,156 @@ std::string now_utc() {
 
 const char* schema_sql = R"sql(
 CREATE TABLE meta(key TEXT PRIMARY KEY, value TEXT NOT NULL);
-CREATE TABLE job(id INTEGER PRIMARY KEY CHECK (id = 1), source TEXT NOT NULL, yaml TEXT NOT NULL);
+CREATE TABLE head(id INTEGER PRIMARY KEY CHECK (id = 1), samples INTEGER NOT NULL,
+                  axes INTEGER NOT NULL, trials INTEGER NOT NULL, digest INTEGER NOT NULL,
+                  checksum INTEGER NOT NULL);
+CREATE TABLE job(id INTEGER PRIMARY KEY CHECK (id = 1), source TEXT NOT NULL, yaml TEXT NOT NULL,
+                 checksum INTEGER NOT NULL);
 CREATE TABLE axes(axis INTEGER PRIMARY KEY, name TEXT NOT NULL UNIQUE, algorithm TEXT NOT NULL,
-                  reference BLOB);
+                  reference BLOB, checksum INTEGER NOT NULL);
 CREATE TABLE trials(trial INTEGER PRIMARY KEY, iteration INTEGER NOT NULL,
                     abandoned INTEGER NOT NULL DEFAULT 0, forced INTEGER NOT NULL DEFAULT 0,
-                    measured_hash INTEGER NOT NULL, recorded_at TEXT NOT NULL);
+                    measured_hash INTEGER NOT NULL, recorded_at TEXT NOT NULL,
+                    checksum INTEGER NOT NULL);
 CREATE TABLE trial_axes(trial INTEGER NOT NULL REFERENCES trials(trial),
                         axis INTEGER NOT NULL REFERENCES axes(axis),
                         kappa REAL, p REAL, r_delta REAL, norm_inf REAL NOT NULL, norm_2 REAL NOT NULL,
                         clipped INTEGER NOT NULL, diverging INTEGER NOT NULL, growth INTEGER NOT NULL,
                         next_iteration INTEGER NOT NULL, next_p REAL NOT NULL,
-                        next_P_rows INTEGER NOT NULL,
+                        next_P_rows INTEGER NOT NULL, checksum INTEGER NOT NULL,
                         PRIMARY KEY (trial, axis));
 CREATE TABLE signals(trial INTEGER NOT NULL, axis INTEGER NOT NULL, kind TEXT NOT NULL,
-                     data BLOB NOT NULL, PRIMARY KEY (trial, axis, kind));
+                     data BLOB NOT NULL, checksum INTEGER NOT NULL, PRIMARY KEY (trial, axis, kind));
 CREATE TABLE events(id INTEGER PRIMARY KEY, at TEXT NOT NULL, kind TEXT NOT NULL, detail TEXT NOT NULL);
 )sql";
 
-void configure(Database& db) {
-  db.exec("PRAGMA journal_mode=DELETE");
-  db.exec("PRAGMA synchronous=FULL");
+// The checksum of a row: XXH3-64 over a tagged encoding of the table name, the key and the
+// values. Doubles are hashed as the values SQLite gives back (a REAL column stores -0.0 as 0).
+class Digest {
+ public:
+  explicit Digest(std::string_view table) { text(table); }
+  Digest& integer(std::int64_t v) {
+    buf_ += 'i';
+    put(static_cast<std::uint64_t>(v));
+    return *this;
+  }
+  Digest& real(double v) {
+    if (v == 0.0) v = 0.0;
+    std::uint64_t bits;
+    std::memcpy(&bits, &v, 8);
+    buf_ += 'r';
+    put(bits);
+    return *this;
+  }
+  Digest& optional_real(std::optional<double> v) {
+    if (!v) buf_ += 'n';
+    else real(*v);
+    return *this;
+  }
+  Digest& text(std::string_view s) {
+    buf_ += 's';
+    put(s.size());
+    buf_.append(s);
+    return *this;
+  }
+  std::uint64_t value() const { return XXH3_64bits(buf_.data(), buf_.size()); }
+  /// The checksum of the row with these bytes (a blob) after the key.
+  std::uint64_t with_bytes(const void* data, std::size_t bytes) {
+    integer(static_cast<std::int64_t>(bytes));
+    return XXH3_64bits_withSeed(data, bytes, value());
+  }
+
+ private:
+  void put(std::uint64_t v) {
+    for (int i = 0; i < 8; ++i) buf_ += static_cast<char>((v >> (8 * i)) & 0xff);
+  }
+  std::string buf_;
+};
+
+std::int64_t stored(std::uint64_t checksum) { return static_cast<std::int64_t>(checksum); }
+
+std::uint64_t job_checksum(std::string_view source, std::string_view yaml) {
+  return Digest("job").text(source).text(yaml).value();
+}
+
+std::uint64_t trial_checksum(const TrialInfo& t) {
+  return Digest("trials")
+      .integer(t.trial)
+      .integer(t.iteration)
+      .integer(t.abandoned)
+      .integer(t.forced)
+      .integer(static_cast<std::int64_t>(t.measured_hash))
+      .text(t.recorded_at)
+      .value();
+}
+
+std::uint64_t head_checksum(std::int64_t samples, std::int64_t axes, std::int64_t trials,
+                            std::uint64_t digest) {
+  return Digest("head")
+      .integer(samples)
+      .integer(axes)
+      .integer(trials)
+      .integer(static_cast<std::int64_t>(digest))
+      .value();
+}
+
+// The chained checksum of the trial rows: each row's checksum folded into the last.
+constexpr std::uint64_t empty_digest = 0x696c632d74726961ULL;  // "ilc-tria"
+std::uint64_t chain(std::uint64_t digest, std::uint64_t row_checksum) {
+  return XXH3_64bits_withSeed(&row_checksum, sizeof row_checksum, digest);
+}
+
+// A store never holds more samples than this (a bound that keeps n * n * 8 in 64 bits).
+constexpr std::int64_t max_samples = std::int64_t{1} << 28;
+
+void configure(Database& db, bool read_only) {
+  if (!read_only) {
+    db.exec("PRAGMA journal_mode=DELETE");
+    db.exec("PRAGMA synchronous=FULL");
+  }
   db.exec("PRAGMA foreign_keys=ON");
   db.exec("PRAGMA cache_size=-65536");
   // Large signals are read straight from the mapped file instead of page by page.
   db.exec("PRAGMA mmap_size=4294967296");
 }
 
-std::filesystem::path checked_existing(const std::filesystem::path& path) {
+std::filesystem::path checked_existing(const std::filesystem::path& path, Store::Access access) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec))
     throw InputError(path.string() + ": no such store, expected a store created by 'ilc init'");
   if (std::filesystem::is_directory(path, ec))
     throw InputError(path.string() + ": is a directory, expected a store file created by 'ilc init'");
-  if (::access(path.c_str(), R_OK | W_OK) != 0)
+  if (access == Store::Access::read_only) {
+    if (::access(path.c_str(), R_OK) != 0)
+      throw InputError(path.string() + ": cannot open the store for reading (" + std::strerror(errno) + ")");
+  } else if (::access(path.c_str(), R_OK | W_OK) != 0) {
     throw InputError(path.string() + ": cannot open the store for reading and writing (" + std::strerror(errno) + ")");
+  }
   return path;
+}
+
+// The first 100 bytes of the file (the SQLite header), as far as they exist.
+std::string raw_header(const std::string& path) {
+  std::string out(100, '\0');
+  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return {};
+  std::size_t got = 0;
+  while (got < out.size()) {
+    ssize_t r = ::read(fd, out.data() + got, out.size() - got);
+    if (r < 0 && errno == EINTR) continue;
+    if (r <= 0) break;
+    got += static_cast<std::size_t>(r);
+  }
+  ::close(fd);
+  out.resize(got);
+  return out;
+}
+
+std::uint32_t big_endian_u32(const std::string& bytes, std::size_t at) {
+  if (bytes.size() < at + 4) return 0;
+  std::uint32_t v = 0;
+  for (std::size_t i = 0; i < 4; ++i) v = (v << 8) | static_cast<unsigned char>(bytes[at + i]);
+  return v;
 }
 
 }  // namespace
@@ -103,10 +220,17 @@ std::uint64_t hash_signals(const std::vector<Eigen::VectorXd>& signals) {
 void Store::create(const std::filesystem::path& path, const std::string& job_yaml,
                    const std::string& job_source, const std::vector<std::string>& axis_names,
                    const std::vector<std::string>& algorithms,
-                   const std::vector<Eigen::VectorXd>& references) {
+                   const std::vector<Eigen::VectorXd>& references, Eigen::Index samples) {
   std::error_code ec;
   if (std::filesystem::exists(path, ec))
     throw InputError(path.string() + ": the store exists already, expected a new file name (or remove it)");
+  if (samples < 2 || samples > max_samples)
+    throw Failure(path.string() + ": cannot create a store of " + std::to_string(samples) + " samples, expected 2.." +
+                  std::to_string(max_samples));
+  for (std::size_t a = 0; a < references.size(); ++a)
+    if (references[a].size() != 0 && references[a].size() != samples)
+      throw Failure(path.string() + ": the reference of axis " + axis_names.at(a) + " has " +
+                    std::to_string(references[a].size()) + " samples, expected " + std::to_string(samples));
   auto dir = path.parent_path().empty() ? std::filesystem::path(".") : path.parent_path();
   std::string name = path.filename().string();
   name.insert(0, 1, '.');
@@ -115,9 +239,9 @@ void Store::create(const std::filesystem::path& path, const std::string& job_yam
   ::unlink(tmp.c_str());
   try {
     {
-      Database db(tmp, true);
+      Database db(tmp, Database::Mode::create);
       db.exec("PRAGMA page_size=16384");
-      configure(db);
+      configure(db, false);
       db.exec("BEGIN IMMEDIATE");
       db.exec(schema_sql);
       db.exec("PRAGMA application_id=" + std::to_string(application_id));
@@ -126,16 +250,31 @@ void Store::create(const std::filesystem::path& path, const std::string& job_yam
       meta.bind(1, std::string_view("schema_version")).bind(2, std::to_string(schema_version)).run();
       meta.bind(1, std::string_view("created_by")).bind(2, std::string_view("ilc " ILC_APP_VERSION)).run();
       meta.bind(1, std::string_view("created_at")).bind(2, now_utc()).run();
-      db.prepare("INSERT INTO job(id, source, yaml) VALUES (1, ?, ?)").bind(1, job_source).bind(2, job_yaml).run();
-      auto ax = db.prepare("INSERT INTO axes(axis, name, algorithm, reference) VALUES (?, ?, ?, ?)");
+      const auto axes = static_cast<std::int64_t>(axis_names.size());
+      db.prepare("INSERT INTO head(id, samples, axes, trials, digest, checksum) VALUES (1, ?, ?, 0, ?, ?)")
+          .bind(1, static_cast<std::int64_t>(samples))
+          .bind(2, axes)
+          .bind(3, stored(empty_digest))
+          .bind(4, stored(head_checksum(samples, axes, 0, empty_digest)))
+          .run();
+      db.prepare("INSERT INTO job(id, source, yaml, checksum) VALUES (1, ?, ?, ?)")
+          .bind(1, job_source)
+          .bind(2, job_yaml)
+          .bind(3, stored(job_checksum(job_source, job_yaml)))
+          .run();
+      auto ax = db.prepare("INSERT INTO axes(axis, name, algorithm, reference, checksum) VALUES (?, ?, ?, ?, ?)");
       for (std::size_t a = 0; a < axis_names.size(); ++a) {
-        ax.bind(1, static_cast<std::int64_t>(a)).bind(2, axis_names[a]).bind(3, algorithms[a]);
+        const auto axis = static_cast<std::int64_t>(a);
+        ax.bind(1, axis).bind(2, axis_names[a]).bind(3, algorithms[a]);
+        Digest d = std::move(Digest("axes").integer(axis).text(axis_names[a]).text(algorithms[a]));
         std::vector<unsigned char> bytes;
         if (a < references.size() && references[a].size() > 0) {
           bytes = to_little_endian(references[a].data(), static_cast<std::size_t>(references[a].size()));
           ax.bind_blob(4, bytes.data(), bytes.size());
+          ax.bind(5, stored(d.integer(1).with_bytes(bytes.data(), bytes.size())));
         } else {
           ax.bind_null(4);
+          ax.bind(5, stored(d.integer(0).value()));
         }
         ax.run();
       }
@@ -157,65 +296,169 @@ void Store::create(const std::filesystem::path& path, const std::string& job_yam
   }
 }
 
-Store::Store(const std::filesystem::path& path) : db_(checked_existing(path), false), path_(path.string()) {
+Store::Store(const std::filesystem::path& path, Access access)
+    : path_(path.string()),
+      db_(checked_existing(path, access),
+          access == Access::read_only ? Database::Mode::read_only : Database::Mode::read_write) {
+  check_identity();
+  configure(db_, access == Access::read_only);
+  const Head head = read_head();
+  samples_ = static_cast<Eigen::Index>(head.samples);
+  axes_ = static_cast<int>(head.axes);
+  load_axes();
+}
+
+void Store::damaged(const std::string& what) const {
+  throw Failure(path_ + ": the store is damaged: " + what + "; nothing was written");
+}
+
+// Decides between "not an ilc store" (exit 2: the user named the wrong file) and "a damaged
+// ilc store" (exit 1): a file is an ilc store when its header carries the ilc application id or
+// its schema has the store's tables, even if SQLite cannot read it any more.
+void Store::check_identity() {
+  const std::string header = raw_header(path_);
+  const bool raw_id = big_endian_u32(header, 68) == static_cast<std::uint32_t>(application_id);
   auto not_store = [&](const std::string& why) {
     throw InputError(path_ + ": not an ilc store (" + why + "), expected a store created by 'ilc init'");
   };
-  int app = 0, version = 0;
+  // A PRAGMA reads the header (and rolls a hot journal back first).
+  auto pragma = [&](const char* sql, std::int64_t& value) {
+    sqlite3_stmt* st = nullptr;
+    int rc = sqlite3_prepare_v2(db_.handle(), sql, -1, &st, nullptr);
+    if (rc == SQLITE_OK) rc = sqlite3_step(st);
+    const bool ok = rc == SQLITE_ROW;
+    if (ok) value = sqlite3_column_int64(st, 0);
+    const std::string msg = ok ? std::string() : std::string(sqlite3_errmsg(db_.handle()));
+    const int code = sqlite3_extended_errcode(db_.handle());
+    sqlite3_finalize(st);
+    if (ok) return;
+    if (code == SQLITE_READONLY_ROLLBACK)
+      throw Failure(path_ + ": the store has an interrupted update (a hot journal) that a read-only open cannot roll "
+                    "back; run 'ilc update' or 'ilc rollback' on it with write access first");
+    if (raw_id) damaged("SQLite cannot read it (" + msg + ")");
+    not_store(msg);
+  };
+  std::int64_t app = 0, version = 0;
+  pragma("PRAGMA application_id", app);
+  pragma("PRAGMA user_version", version);
+  auto has_store_tables = [&] {
+    sqlite3_stmt* st = nullptr;
+    int found = 0;
+    if (sqlite3_prepare_v2(db_.handle(),
+                           "SELECT count(*) FROM sqlite_master WHERE type = 'table' AND name IN "
+                           "('trials', 'trial_axes', 'signals')",
+                           -1, &st, nullptr) == SQLITE_OK &&
+        sqlite3_step(st) == SQLITE_ROW)
+      found = sqlite3_column_int(st, 0);
+    sqlite3_finalize(st);
+    return found == 3;
+  };
+  if (app != application_id) {
+    if (has_store_tables()) damaged("the application id in its header is " + std::to_string(app) + ", expected " +
+                                    std::to_string(application_id));
+    not_store(app == 0 ? "an SQLite file without the ilc application id" : "an SQLite file of another application");
+  }
+  if (version == schema_version) return;
+  // Another version: believed only when the meta table says the same (a flipped header byte is
+  // damage, not a version).
+  std::optional<std::int64_t> meta_version;
   {
     sqlite3_stmt* st = nullptr;
-    if (sqlite3_prepare_v2(db_.handle(), "PRAGMA application_id", -1, &st, nullptr) != SQLITE_OK) {
-      std::string msg = sqlite3_errmsg(db_.handle());
-      sqlite3_finalize(st);
-      not_store(msg);
+    if (sqlite3_prepare_v2(db_.handle(), "SELECT value FROM meta WHERE key = 'schema_version'", -1, &st, nullptr) ==
+            SQLITE_OK &&
+        sqlite3_step(st) == SQLITE_ROW) {
+      const auto* text = reinterpret_cast<const char*>(sqlite3_column_text(st, 0));
+      if (text && std::to_string(version) == text) meta_version = version;
     }
-    int rc = sqlite3_step(st);
-    if (rc != SQLITE_ROW) {
-      std::string msg = sqlite3_errmsg(db_.handle());
-      sqlite3_finalize(st);
-      not_store(msg);
-    }
-    app = sqlite3_column_int(st, 0);
     sqlite3_finalize(st);
   }
-  if (app != application_id) not_store(app == 0 ? "an SQLite file without the ilc application id" : "an SQLite file of another application");
-  {
-    auto st = db_.prepare("PRAGMA user_version");
-    st.step();
-    version = static_cast<int>(st.integer(0));
-  }
+  if (!meta_version)
+    damaged("the schema version in its header is " + std::to_string(version) + " and its meta table disagrees");
   if (version > schema_version)
-    throw InputError(path_ + ": store schema version " + std::to_string(version) + " was written by a newer ilc, expected version " +
-                     std::to_string(schema_version) + " or older (upgrade ilc)");
-  if (version < 1) not_store("schema version " + std::to_string(version));
-  configure(db_);
+    throw InputError(path_ + ": store schema version " + std::to_string(version) +
+                     " was written by a newer ilc, expected version " + std::to_string(schema_version) +
+                     " or older (upgrade ilc)");
+  throw InputError(path_ + ": store schema version " + std::to_string(version) +
+                   " was written by an older ilc without checksums, expected version " +
+                   std::to_string(schema_version) +
+                   " (this ilc does not migrate it: read it with the older ilc, or start a new store with 'ilc init')");
+}
+
+Store::Head Store::read_head() {
+  auto st = db_.prepare("SELECT samples, axes, trials, digest, checksum FROM head WHERE id = 1");
+  if (!st.step()) damaged("its head row is missing");
+  Head h;
+  h.samples = st.integer(0);
+  h.axes = st.integer(1);
+  h.trials = st.integer(2);
+  h.digest = static_cast<std::uint64_t>(st.integer(3));
+  if (static_cast<std::uint64_t>(st.integer(4)) != head_checksum(h.samples, h.axes, h.trials, h.digest))
+    damaged("its head row (samples, axes, trials) fails its checksum");
+  if (h.samples < 2 || h.samples > max_samples || h.axes < 1 || h.axes > 100000 || h.trials < 0)
+    damaged("its head row holds " + std::to_string(h.samples) + " samples, " + std::to_string(h.axes) + " axes");
+  return h;
+}
+
+void Store::write_head(const Head& h) {
+  db_.prepare("UPDATE head SET trials = ?, digest = ?, checksum = ? WHERE id = 1")
+      .bind(1, h.trials)
+      .bind(2, stored(h.digest))
+      .bind(3, stored(head_checksum(h.samples, h.axes, h.trials, h.digest)))
+      .run();
+  if (sqlite3_changes(db_.handle()) != 1) damaged("its head row is missing");
+}
+
+void Store::load_axes() {
+  axis_names_.assign(static_cast<std::size_t>(axes_), std::string());
+  references_.assign(static_cast<std::size_t>(axes_), Eigen::VectorXd());
+  std::vector<bool> seen(static_cast<std::size_t>(axes_), false);
+  const auto bytes = static_cast<std::size_t>(samples_) * 8;
+  auto st = db_.prepare("SELECT axis, name, algorithm, reference, typeof(reference), checksum FROM axes ORDER BY axis");
+  while (st.step()) {
+    const std::int64_t axis = st.integer(0);
+    if (axis < 0 || axis >= axes_ || seen[static_cast<std::size_t>(axis)])
+      damaged("axis row " + std::to_string(axis) + " is out of range or repeated (" + std::to_string(axes_) + " axes)");
+    const auto a = static_cast<std::size_t>(axis);
+    seen[a] = true;
+    axis_names_[a] = st.text(1);
+    const std::string algorithm = st.text(2);
+    const std::string type = st.text(4);
+    const std::string label = "axis " + std::to_string(axis) + " (" + escaped(axis_names_[a]) + ")";
+    Digest d = std::move(Digest("axes").integer(axis).text(axis_names_[a]).text(algorithm));
+    std::uint64_t sum = 0;
+    if (type == "null") {
+      sum = d.integer(0).value();
+    } else {
+      if (type != "blob" || st.blob_bytes(3) != bytes)
+        damaged(label + ": its reference is a " + type + " of " + std::to_string(st.blob_bytes(3)) + " bytes, expected " +
+                std::to_string(bytes) + " bytes (" + std::to_string(samples_) + " doubles)");
+      sum = d.integer(1).with_bytes(st.blob(3), bytes);
+      references_[a].resize(samples_);
+      from_little_endian(st.blob(3), bytes, references_[a].data());
+    }
+    if (static_cast<std::uint64_t>(st.integer(5)) != sum) damaged(label + ": its row fails its checksum");
+  }
+  for (std::size_t a = 0; a < seen.size(); ++a)
+    if (!seen[a]) damaged("axis " + std::to_string(a) + " is missing");
 }
 
 std::string Store::job_yaml() {
-  auto st = db_.prepare("SELECT yaml FROM job WHERE id = 1");
-  if (!st.step()) throw Failure(path_ + ": the store has no job");
-  return st.text(0);
+  auto st = db_.prepare("SELECT source, yaml, checksum FROM job WHERE id = 1");
+  if (!st.step()) damaged("it has no job");
+  std::string source = st.text(0), yaml = st.text(1);
+  if (static_cast<std::uint64_t>(st.integer(2)) != job_checksum(source, yaml)) damaged("the job text fails its checksum");
+  return yaml;
 }
 
 std::string Store::job_source() {
-  auto st = db_.prepare("SELECT source FROM job WHERE id = 1");
-  if (!st.step()) throw Failure(path_ + ": the store has no job");
-  return st.text(0);
+  auto st = db_.prepare("SELECT source, yaml, checksum FROM job WHERE id = 1");
+  if (!st.step()) damaged("it has no job");
+  std::string source = st.text(0), yaml = st.text(1);
+  if (static_cast<std::uint64_t>(st.integer(2)) != job_checksum(source, yaml)) damaged("the job text fails its checksum");
+  return source;
 }
 
-std::vector<Eigen::VectorXd> Store::references() {
-  std::vector<Eigen::VectorXd> out;
-  auto st = db_.prepare("SELECT reference FROM axes ORDER BY axis");
-  while (st.step()) {
-    Eigen::VectorXd v;
-    if (!st.is_null(0)) {
-      v.resize(static_cast<Eigen::Index>(st.blob_bytes(0) / 8));
-      from_little_endian(st.blob(0), st.blob_bytes(0), v.data());
-    }
-    out.push_back(std::move(v));
-  }
-  return out;
-}
+std::vector<Eigen::VectorXd> Store::references() { return references_; }
 
 void Store::begin() { db_.exec("BEGIN IMMEDIATE"); }
 void Store::commit() { db_.exec("COMMIT"); }
@@ -223,166 +466,343 @@ void Store::rollback_transaction() {
   if (!sqlite3_get_autocommit(db_.handle())) sqlite3_exec(db_.handle(), "ROLLBACK", nullptr, nullptr, nullptr);
 }
 
-namespace {
-TrialInfo read_trial(const Statement& st) {
-  TrialInfo t;
-  t.trial = st.integer(0);
-  t.iteration = static_cast<long>(st.integer(1));
-  t.abandoned = st.integer(2) != 0;
-  t.forced = st.integer(3) != 0;
-  t.measured_hash = static_cast<std::uint64_t>(st.integer(4));
-  t.recorded_at = st.text(5);
-  return t;
-}
-constexpr const char* trial_columns = "SELECT trial, iteration, abandoned, forced, measured_hash, recorded_at FROM trials ";
-}  // namespace
-
-std::optional<TrialInfo> Store::last_active_trial() {
-  auto st = db_.prepare(std::string(trial_columns) + "WHERE abandoned = 0 ORDER BY trial DESC LIMIT 1");
-  if (!st.step()) return std::nullopt;
-  return read_trial(st);
-}
-
-std::vector<TrialInfo> Store::trials() {
+std::vector<TrialInfo> Store::verified_trials() {
   std::vector<TrialInfo> out;
-  auto st = db_.prepare(std::string(trial_columns) + "ORDER BY trial");
-  while (st.step()) out.push_back(read_trial(st));
+  auto st = db_.prepare(
+      "SELECT trial, iteration, abandoned, forced, measured_hash, recorded_at, checksum FROM trials ORDER BY trial");
+  std::uint64_t digest = empty_digest;
+  while (st.step()) {
+    TrialInfo t;
+    t.trial = st.integer(0);
+    const std::int64_t iteration = st.integer(1), abandoned = st.integer(2), forced = st.integer(3);
+    t.iteration = static_cast<long>(iteration);
+    t.abandoned = abandoned != 0;
+    t.forced = forced != 0;
+    t.measured_hash = static_cast<std::uint64_t>(st.integer(4));
+    t.recorded_at = st.text(5);
+    const auto sum = static_cast<std::uint64_t>(st.integer(6));
+    if ((abandoned != 0 && abandoned != 1) || (forced != 0 && forced != 1) || sum != trial_checksum(t))
+      damaged("the row of trial record " + std::to_string(t.trial) + " (iteration " + std::to_string(iteration) +
+              ") fails its checksum");
+    digest = chain(digest, sum);
+    out.push_back(std::move(t));
+  }
+  const Head head = read_head();
+  if (static_cast<std::int64_t>(out.size()) != head.trials || digest != head.digest)
+    damaged("its list of trials (" + std::to_string(out.size()) + " rows) does not match the head row (" +
+            std::to_string(head.trials) + " trials)");
   return out;
 }
 
-std::optional<TrialInfo> Store::trial_at(long iteration) {
-  auto st = db_.prepare(std::string(trial_columns) + "WHERE iteration = ? ORDER BY abandoned ASC, trial DESC LIMIT 1");
-  st.bind(1, static_cast<std::int64_t>(iteration));
-  if (!st.step()) return std::nullopt;
-  return read_trial(st);
+TrialInfo Store::verified_trial(std::int64_t trial) {
+  for (auto& t : verified_trials())
+    if (t.trial == trial) return t;
+  damaged("trial record " + std::to_string(trial) + " is missing");
 }
 
-Eigen::VectorXd Store::signal(std::int64_t trial, int axis, const char* kind, bool required) {
-  auto st = db_.prepare("SELECT rowid, length(data) FROM signals WHERE trial = ? AND axis = ? AND kind = ?");
-  st.bind(1, trial).bind(2, static_cast<std::int64_t>(axis)).bind(3, std::string_view(kind));
-  Eigen::VectorXd v;
-  if (!st.step()) {
-    if (required)
-      throw Failure(path_ + ": the store is damaged: signal '" + kind + "' of trial " + std::to_string(trial) + " axis " +
-                    std::to_string(axis) + " is missing");
-    return v;
+std::optional<TrialInfo> Store::last_active_trial() {
+  auto all = verified_trials();
+  for (auto it = all.rbegin(); it != all.rend(); ++it)
+    if (!it->abandoned) return *it;
+  return std::nullopt;
+}
+
+std::vector<TrialInfo> Store::trials() { return verified_trials(); }
+
+std::optional<TrialInfo> Store::trial_at(long iteration) {
+  std::optional<TrialInfo> found;
+  for (auto& t : verified_trials()) {
+    if (t.iteration != iteration) continue;
+    // Active first, then the latest record.
+    if (!found || (found->abandoned && !t.abandoned) || (found->abandoned == t.abandoned)) found = t;
   }
+  return found;
+}
+
+std::optional<TrialInfo> Store::find_measured(std::uint64_t hash, const std::vector<Eigen::VectorXd>& measured) {
+  if (static_cast<int>(measured.size()) != axes_) return std::nullopt;
+  auto all = verified_trials();
+  for (auto it = all.rbegin(); it != all.rend(); ++it) {
+    if (it->abandoned || it->measured_hash != hash) continue;
+    bool same = true;
+    for (int a = 0; a < axes_ && same; ++a) {
+      const Eigen::VectorXd& m = measured[static_cast<std::size_t>(a)];
+      if (m.size() != samples_) return std::nullopt;
+      const Eigen::VectorXd v = signal(*it, a, "measured", static_cast<std::size_t>(samples_) * 8, false);
+      same = std::memcmp(v.data(), m.data(), static_cast<std::size_t>(samples_) * 8) == 0;
+    }
+    if (same) return *it;
+  }
+  return std::nullopt;
+}
+
+std::string Store::where(const TrialInfo& t, int axis) const {
+  std::string s = "trial " + std::to_string(t.iteration) + " (record " + std::to_string(t.trial) + ")";
+  if (axis >= 0 && axis < axes_) s += ", axis " + escaped(axis_names_[static_cast<std::size_t>(axis)]);
+  else if (axis >= 0) s += ", axis " + std::to_string(axis);
+  return s;
+}
+
+Eigen::VectorXd Store::signal(const TrialInfo& t, int axis, const char* kind, std::size_t expected_bytes,
+                              bool zero_allowed) {
+  auto st = db_.prepare("SELECT rowid, typeof(data), length(data), checksum FROM signals WHERE trial = ? AND axis = ? AND kind = ?");
+  st.bind(1, t.trial).bind(2, static_cast<std::int64_t>(axis)).bind(3, std::string_view(kind));
+  if (!st.step()) damaged(where(t, axis) + ": signal '" + kind + "' is missing");
   const std::int64_t rowid = st.integer(0);
-  const auto bytes = static_cast<std::size_t>(st.integer(1));
-  if (bytes % 8 != 0) throw Failure(path_ + ": the store is damaged: signal '" + kind + "' has " + std::to_string(bytes) + " bytes");
-  v.resize(static_cast<Eigen::Index>(bytes / 8));
-  if (bytes == 0) return v;
-  // Incremental blob I/O reads straight into the vector, without SQLite's own copy.
-  sqlite3_blob* blob = nullptr;
-  if (sqlite3_blob_open(db_.handle(), "main", "signals", "data", rowid, 0, &blob) != SQLITE_OK) {
+  const std::string type = st.text(1);
+  const std::int64_t length = st.integer(2);
+  const auto sum = static_cast<std::uint64_t>(st.integer(3));
+  // The length is checked before anything is copied.
+  const bool length_ok = length >= 0 && (static_cast<std::size_t>(length) == expected_bytes || (zero_allowed && length == 0));
+  if (type != "blob" || !length_ok)
+    damaged(where(t, axis) + ": signal '" + kind + "' is a " + type + " of " + std::to_string(length) +
+            " bytes, expected " + std::to_string(expected_bytes) + " bytes");
+  const auto bytes = static_cast<std::size_t>(length);
+  Eigen::VectorXd v(static_cast<Eigen::Index>(bytes / 8));
+  if (bytes > 0) {
+    // Incremental blob I/O reads straight into the vector, without SQLite's own copy.
+    sqlite3_blob* blob = nullptr;
+    if (sqlite3_blob_open(db_.handle(), "main", "signals", "data", rowid, 0, &blob) != SQLITE_OK) {
+      sqlite3_blob_close(blob);
+      db_.fail(where(t, axis) + ": cannot open signal '" + std::string(kind) + "'");
+    }
+    const bool size_ok = static_cast<std::size_t>(sqlite3_blob_bytes(blob)) == bytes;
+    const int rc = size_ok ? sqlite3_blob_read(blob, v.data(), static_cast<int>(bytes), 0) : SQLITE_OK;
     sqlite3_blob_close(blob);
-    db_.fail("cannot open signal '" + std::string(kind) + "'");
+    if (!size_ok) damaged(where(t, axis) + ": signal '" + kind + "' changed its length");
+    if (rc != SQLITE_OK) db_.fail(where(t, axis) + ": cannot read signal '" + std::string(kind) + "'");
   }
-  const int rc = sqlite3_blob_read(blob, v.data(), static_cast<int>(bytes), 0);
-  sqlite3_blob_close(blob);
-  if (rc != SQLITE_OK) db_.fail("cannot read signal '" + std::string(kind) + "'");
+  const std::uint64_t expected =
+      Digest("signals").integer(t.trial).integer(axis).text(kind).with_bytes(v.data(), bytes);
+  if (sum != expected) damaged(where(t, axis) + ": signal '" + kind + "' fails its checksum");
   if constexpr (std::endian::native == std::endian::big) from_little_endian(v.data(), bytes, v.data());
   return v;
 }
 
 void Store::put_signal(std::int64_t trial, int axis, const char* kind, const Eigen::VectorXd& v) {
-  auto st = db_.prepare("INSERT INTO signals(trial, axis, kind, data) VALUES (?, ?, ?, ?)");
+  auto st = db_.prepare("INSERT INTO signals(trial, axis, kind, data, checksum) VALUES (?, ?, ?, ?, ?)");
   st.bind(1, trial).bind(2, static_cast<std::int64_t>(axis)).bind(3, std::string_view(kind));
-  if constexpr (std::endian::native == std::endian::little) {
-    st.bind_blob(4, v.data(), static_cast<std::size_t>(v.size()) * 8);
-    st.run();
-  } else {
-    auto bytes = to_little_endian(v.data(), static_cast<std::size_t>(v.size()));
-    st.bind_blob(4, bytes.data(), bytes.size());
-    st.run();
+  Digest d = std::move(Digest("signals").integer(trial).integer(axis).text(kind));
+  std::vector<unsigned char> swapped;
+  const void* data = v.data();
+  const std::size_t bytes = static_cast<std::size_t>(v.size()) * 8;
+  if constexpr (std::endian::native == std::endian::big) {
+    swapped = to_little_endian(v.data(), static_cast<std::size_t>(v.size()));
+    data = swapped.data();
   }
+  st.bind_blob(4, data, bytes);
+  st.bind(5, stored(d.with_bytes(data, bytes)));
+  st.run();
 }
 
+// One row of trial_axes with its checksum.
+struct Store::AxisRow {
+  std::int64_t trial = 0, axis = 0;
+  std::optional<double> kappa, p, r_delta;
+  double norm_inf = 0.0, norm_2 = 0.0;
+  std::int64_t clipped = 0, diverging = 0, growth = 0, next_iteration = 0;
+  double next_p = 0.0;
+  std::int64_t next_P_rows = 0;
+
+  std::uint64_t checksum() const {
+    return Digest("trial_axes")
+        .integer(trial)
+        .integer(axis)
+        .optional_real(kappa)
+        .optional_real(p)
+        .optional_real(r_delta)
+        .real(norm_inf)
+        .real(norm_2)
+        .integer(clipped)
+        .integer(diverging)
+        .integer(growth)
+        .integer(next_iteration)
+        .real(next_p)
+        .integer(next_P_rows)
+        .value();
+  }
+  static constexpr const char* columns =
+      "SELECT trial, axis, kappa, p, r_delta, norm_inf, norm_2, clipped, diverging, growth, next_iteration, next_p, "
+      "next_P_rows, checksum FROM trial_axes ";
+  /// The row at the statement's current position; false when its checksum does not match.
+  bool read(const Statement& st) {
+    trial = st.integer(0);
+    axis = st.integer(1);
+    kappa = st.optional_real(2);
+    p = st.optional_real(3);
+    r_delta = st.optional_real(4);
+    norm_inf = st.real(5);
+    norm_2 = st.real(6);
+    clipped = st.integer(7);
+    diverging = st.integer(8);
+    growth = st.integer(9);
+    next_iteration = st.integer(10);
+    next_p = st.real(11);
+    next_P_rows = st.integer(12);
+    return static_cast<std::uint64_t>(st.integer(13)) == checksum() && (clipped == 0 || clipped == 1) &&
+           (diverging == 0 || diverging == 1);
+  }
+};
+
 std::vector<AxisRecord> Store::load(std::int64_t trial, int axes, bool signals) {
+  const TrialInfo info = verified_trial(trial);
+  if (axes != axes_)
+    damaged("it has " + std::to_string(axes_) + " axes, the job " + std::to_string(axes));
+  const auto n_bytes = static_cast<std::size_t>(samples_) * 8;
   std::vector<AxisRecord> out(static_cast<std::size_t>(axes));
-  auto st = db_.prepare(
-      "SELECT t.iteration, a.axis, a.kappa, a.p, a.r_delta, a.norm_inf, a.norm_2, a.clipped, a.diverging, a.growth, "
-      "a.next_iteration, a.next_p, a.next_P_rows FROM trial_axes a JOIN trials t ON t.trial = a.trial "
-      "WHERE a.trial = ? ORDER BY a.axis");
+  std::vector<bool> seen(static_cast<std::size_t>(axes), false);
+  auto st = db_.prepare(std::string(AxisRow::columns) + "WHERE trial = ? ORDER BY axis");
   st.bind(1, trial);
-  int found = 0;
   while (st.step()) {
-    const int axis = static_cast<int>(st.integer(1));
-    if (axis < 0 || axis >= axes) throw Failure(path_ + ": the store is damaged: axis " + std::to_string(axis) + " out of range");
+    AxisRow row;
+    const bool ok = row.read(st);
+    if (row.trial != trial || row.axis < 0 || row.axis >= axes || seen[static_cast<std::size_t>(row.axis)])
+      damaged(where(info, -1) + ": axis row " + std::to_string(row.axis) + " is out of range or repeated");
+    const int axis = static_cast<int>(row.axis);
+    if (!ok) damaged(where(info, axis) + ": its learning state (iteration, p, growth, report) fails its checksum");
+    if (row.next_P_rows != 0 && row.next_P_rows != samples_)
+      damaged(where(info, axis) + ": P has " + std::to_string(row.next_P_rows) + " rows, expected 0 or " +
+              std::to_string(samples_));
+    seen[static_cast<std::size_t>(axis)] = true;
     AxisRecord& r = out[static_cast<std::size_t>(axis)];
-    r.report.iteration = static_cast<long>(st.integer(0));
-    r.report.kappa = st.optional_real(2);
-    r.report.p = st.optional_real(3);
-    r.report.r_delta = st.optional_real(4);
-    r.report.norm_inf = st.real(5);
-    r.report.norm_2 = st.real(6);
-    r.clipped = st.integer(7) != 0;
-    r.diverging = st.integer(8) != 0;
-    r.growth = static_cast<int>(st.integer(9));
-    r.next.iteration = static_cast<long>(st.integer(10));
-    r.next.p = st.real(11);
-    const auto P_rows = static_cast<Eigen::Index>(st.integer(12));
-    r.next.u = signal(trial, axis, "u", true);
-    r.next.z_hat = signal(trial, axis, "z_hat", true);
-    if (P_rows > 0) {
-      Eigen::VectorXd flat = signal(trial, axis, "P", true);
-      if (flat.size() != P_rows * P_rows) throw Failure(path_ + ": the store is damaged: P has the wrong size");
+    r.report.iteration = info.iteration;
+    r.report.kappa = row.kappa;
+    r.report.p = row.p;
+    r.report.r_delta = row.r_delta;
+    r.report.norm_inf = row.norm_inf;
+    r.report.norm_2 = row.norm_2;
+    r.clipped = row.clipped != 0;
+    r.diverging = row.diverging != 0;
+    r.growth = static_cast<int>(row.growth);
+    r.next.iteration = static_cast<long>(row.next_iteration);
+    r.next.p = row.next_p;
+    r.next.u = signal(info, axis, "u", n_bytes, false);
+    r.next.z_hat = signal(info, axis, "z_hat", n_bytes, true);
+    if (row.next_P_rows > 0) {
+      const auto P_rows = static_cast<Eigen::Index>(row.next_P_rows);
+      Eigen::VectorXd flat = signal(info, axis, "P", n_bytes * static_cast<std::size_t>(P_rows), false);
       r.next.P = Eigen::Map<Eigen::MatrixXd>(flat.data(), P_rows, P_rows);
     }
-    r.output = r.clipped ? signal(trial, axis, "output", true) : r.next.u;
+    r.output = r.clipped ? signal(info, axis, "output", n_bytes, false) : r.next.u;
     if (signals) {
-      r.measured = signal(trial, axis, "measured", true);
-      r.applied = signal(trial, axis, "applied", true);
+      r.measured = signal(info, axis, "measured", n_bytes, false);
+      r.applied = signal(info, axis, "applied", n_bytes, false);
     }
-    ++found;
   }
-  if (found != axes)
-    throw Failure(path_ + ": the store is damaged: trial " + std::to_string(trial) + " has " + std::to_string(found) +
-                  " axes, expected " + std::to_string(axes));
+  for (std::size_t a = 0; a < seen.size(); ++a)
+    if (!seen[a]) damaged(where(info, static_cast<int>(a)) + ": its learning state is missing");
   return out;
 }
 
 std::int64_t Store::record(long iteration, std::uint64_t measured_hash, bool forced,
                            const std::vector<AxisRecord>& axes) {
-  db_.prepare("INSERT INTO trials(iteration, abandoned, forced, measured_hash, recorded_at) VALUES (?, 0, ?, ?, ?)")
-      .bind(1, static_cast<std::int64_t>(iteration))
-      .bind(2, static_cast<std::int64_t>(forced))
-      .bind(3, static_cast<std::int64_t>(measured_hash))
-      .bind(4, now_utc())
+  if (static_cast<int>(axes.size()) != axes_)
+    throw Failure(path_ + ": cannot record " + std::to_string(axes.size()) + " axes, the store has " +
+                  std::to_string(axes_) + "; nothing recorded");
+  // Everything is checked before the first row is written: SQLite would store NaN as NULL and
+  // a wrong length would be read back as damage.
+  for (std::size_t i = 0; i < axes.size(); ++i) {
+    const AxisRecord& r = axes[i];
+    auto refuse = [&](const std::string& what) {
+      throw Failure(path_ + ": axis " + escaped(axis_names_[i]) + ": " + what + "; nothing recorded");
+    };
+    for (const auto& [name, v] : {std::pair<const char*, std::optional<double>>{"kappa", r.report.kappa},
+                                  {"p", r.report.p}, {"r_delta", r.report.r_delta}, {"|z|_inf", r.report.norm_inf},
+                                  {"|z|_2", r.report.norm_2}, {"the next p", r.next.p}})
+      if (v && std::isnan(*v)) refuse(std::string(name) + " is NaN, expected a number");
+    for (const auto& [name, v] : {std::pair<const char*, const Eigen::VectorXd*>{"measured", &r.measured},
+                                  {"applied", &r.applied}, {"u", &r.next.u}, {"output", &r.output}})
+      if (v->size() != samples_)
+        refuse(std::string(name) + " has " + std::to_string(v->size()) + " samples, expected " + std::to_string(samples_));
+    if (r.next.z_hat.size() != 0 && r.next.z_hat.size() != samples_)
+      refuse("z_hat has " + std::to_string(r.next.z_hat.size()) + " samples, expected 0 or " + std::to_string(samples_));
+    if (r.next.P.size() != 0 && (r.next.P.rows() != samples_ || r.next.P.cols() != samples_))
+      refuse("P is " + std::to_string(r.next.P.rows()) + "x" + std::to_string(r.next.P.cols()) + ", expected " +
+             std::to_string(samples_) + "x" + std::to_string(samples_));
+  }
+  Head head = read_head();
+  TrialInfo t;
+  t.iteration = iteration;
+  t.forced = forced;
+  t.measured_hash = measured_hash;
+  t.recorded_at = now_utc();
+  // The rowid is chosen here, so that the row's checksum can cover it.
+  {
+    auto st = db_.prepare("SELECT coalesce(max(trial), 0) + 1 FROM trials");
+    st.step();
+    t.trial = st.integer(0);
+  }
+  const std::uint64_t trial_sum = trial_checksum(t);
+  db_.prepare(
+         "INSERT INTO trials(trial, iteration, abandoned, forced, measured_hash, recorded_at, checksum) VALUES (?, ?, 0, "
+         "?, ?, ?, ?)")
+      .bind(1, t.trial)
+      .bind(2, static_cast<std::int64_t>(iteration))
+      .bind(3, static_cast<std::int64_t>(forced))
+      .bind(4, static_cast<std::int64_t>(measured_hash))
+      .bind(5, t.recorded_at)
+      .bind(6, stored(trial_sum))
       .run();
-  const std::int64_t trial = db_.last_insert_rowid();
+  head.trials += 1;
+  head.digest = chain(head.digest, trial_sum);
+  write_head(head);
   auto st = db_.prepare(
       "INSERT INTO trial_axes(trial, axis, kappa, p, r_delta, norm_inf, norm_2, clipped, diverging, growth, "
-      "next_iteration, next_p, next_P_rows) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
+      "next_iteration, next_p, next_P_rows, checksum) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
   for (std::size_t i = 0; i < axes.size(); ++i) {
     const AxisRecord& r = axes[i];
     const int axis = static_cast<int>(i);
-    st.bind(1, trial).bind(2, static_cast<std::int64_t>(axis));
-    st.bind(3, r.report.kappa).bind(4, r.report.p).bind(5, r.report.r_delta);
-    st.bind(6, r.report.norm_inf).bind(7, r.report.norm_2);
-    st.bind(8, static_cast<std::int64_t>(r.clipped)).bind(9, static_cast<std::int64_t>(r.diverging));
-    st.bind(10, static_cast<std::int64_t>(r.growth));
-    st.bind(11, static_cast<std::int64_t>(r.next.iteration)).bind(12, r.next.p);
-    st.bind(13, static_cast<std::int64_t>(r.next.P.rows()));
+    AxisRow row;
+    row.trial = t.trial;
+    row.axis = axis;
+    row.kappa = r.report.kappa;
+    row.p = r.report.p;
+    row.r_delta = r.report.r_delta;
+    row.norm_inf = r.report.norm_inf;
+    row.norm_2 = r.report.norm_2;
+    row.clipped = r.clipped;
+    row.diverging = r.diverging;
+    row.growth = r.growth;
+    row.next_iteration = r.next.iteration;
+    row.next_p = r.next.p;
+    row.next_P_rows = r.next.P.rows();
+    st.bind(1, row.trial).bind(2, row.axis);
+    st.bind(3, row.kappa).bind(4, row.p).bind(5, row.r_delta);
+    st.bind(6, row.norm_inf).bind(7, row.norm_2);
+    st.bind(8, row.clipped).bind(9, row.diverging).bind(10, row.growth);
+    st.bind(11, row.next_iteration).bind(12, row.next_p).bind(13, row.next_P_rows);
+    st.bind(14, stored(row.checksum()));
     st.run();
-    put_signal(trial, axis, "measured", r.measured);
-    put_signal(trial, axis, "applied", r.applied);
-    put_signal(trial, axis, "u", r.next.u);
-    put_signal(trial, axis, "z_hat", r.next.z_hat);
+    put_signal(t.trial, axis, "measured", r.measured);
+    put_signal(t.trial, axis, "applied", r.applied);
+    put_signal(t.trial, axis, "u", r.next.u);
+    put_signal(t.trial, axis, "z_hat", r.next.z_hat);
     if (r.next.P.size() > 0) {
       Eigen::VectorXd flat = Eigen::Map<const Eigen::VectorXd>(r.next.P.data(), r.next.P.size());
-      put_signal(trial, axis, "P", flat);
+      put_signal(t.trial, axis, "P", flat);
     }
-    if (r.clipped) put_signal(trial, axis, "output", r.output);
+    if (r.clipped) put_signal(t.trial, axis, "output", r.output);
   }
-  return trial;
+  return t.trial;
 }
 
 int Store::abandon_after(long iteration) {
-  auto st = db_.prepare("UPDATE trials SET abandoned = 1 WHERE abandoned = 0 AND iteration > ?");
-  st.bind(1, static_cast<std::int64_t>(iteration));
-  st.run();
-  return sqlite3_changes(db_.handle());
+  auto all = verified_trials();
+  Head head = read_head();
+  auto st = db_.prepare("UPDATE trials SET abandoned = 1, checksum = ? WHERE trial = ?");
+  int changed = 0;
+  std::uint64_t digest = empty_digest;
+  for (auto& t : all) {
+    if (!t.abandoned && t.iteration > iteration) {
+      t.abandoned = true;
+      st.bind(1, stored(trial_checksum(t))).bind(2, t.trial).run();
+      ++changed;
+    }
+    digest = chain(digest, trial_checksum(t));
+  }
+  head.digest = digest;
+  write_head(head);
+  return changed;
 }
 
 void Store::add_event(const std::string& kind, const std::string& detail) {
@@ -390,25 +810,37 @@ void Store::add_event(const std::string& kind, const std::string& detail) {
 }
 
 std::vector<HistoryRow> Store::history() {
+  const auto all = verified_trials();
+  std::map<std::int64_t, std::size_t> index;
+  for (std::size_t i = 0; i < all.size(); ++i) index[all[i].trial] = i;
+  std::vector<int> count(all.size(), 0);
   std::vector<HistoryRow> out;
-  auto st = db_.prepare(
-      "SELECT t.trial, t.iteration, t.abandoned, t.forced, t.measured_hash, t.recorded_at, a.axis, x.name, a.kappa, a.p, "
-      "a.r_delta, a.norm_inf, a.norm_2, a.clipped, a.diverging FROM trials t JOIN trial_axes a ON a.trial = t.trial "
-      "JOIN axes x ON x.axis = a.axis ORDER BY t.trial, a.axis");
+  auto st = db_.prepare(std::string(AxisRow::columns) + "ORDER BY trial, axis");
   while (st.step()) {
+    AxisRow row;
+    const bool ok = row.read(st);
+    const auto it = index.find(row.trial);
+    if (it == index.end()) damaged("trial record " + std::to_string(row.trial) + " has a state but no trial row");
+    const TrialInfo& t = all[it->second];
+    if (row.axis < 0 || row.axis >= axes_) damaged(where(t, -1) + ": axis row " + std::to_string(row.axis) + " is out of range");
+    if (!ok) damaged(where(t, static_cast<int>(row.axis)) + ": its report fails its checksum");
+    ++count[it->second];
     HistoryRow h;
-    h.trial = read_trial(st);
-    h.axis = static_cast<int>(st.integer(6));
-    h.axis_name = st.text(7);
-    h.kappa = st.optional_real(8);
-    h.p = st.optional_real(9);
-    h.r_delta = st.optional_real(10);
-    h.norm_inf = st.real(11);
-    h.norm_2 = st.real(12);
-    h.clipped = st.integer(13) != 0;
-    h.diverging = st.integer(14) != 0;
+    h.trial = t;
+    h.axis = static_cast<int>(row.axis);
+    h.axis_name = axis_names_[static_cast<std::size_t>(row.axis)];
+    h.kappa = row.kappa;
+    h.p = row.p;
+    h.r_delta = row.r_delta;
+    h.norm_inf = row.norm_inf;
+    h.norm_2 = row.norm_2;
+    h.clipped = row.clipped != 0;
+    h.diverging = row.diverging != 0;
     out.push_back(std::move(h));
   }
+  for (std::size_t i = 0; i < all.size(); ++i)
+    if (count[i] != axes_)
+      damaged(where(all[i], -1) + ": " + std::to_string(count[i]) + " axis rows, expected " + std::to_string(axes_));
   return out;
 }
 

@@ -1,5 +1,11 @@
 // The store: one SQLite file holding the job, each axis's learning state and the whole trial
-// history. docs/cli.md describes the schema and the crash-safety argument.
+// history. docs/cli.md describes the schema, the checksums and the crash-safety argument.
+//
+// Every row that a later command trusts carries an XXH3-64 checksum over its key and its values
+// (signals: over the key and the bytes), verified whenever the row is read; a `head` row holds
+// n, the number of axes and trials and a chained checksum of all trial rows, so that a lost or
+// resurrected trial row is detected too. Any mismatch throws Failure "<store>: the store is
+// damaged: ..." naming the trial and the axis.
 #pragma once
 
 #include "sqlite.hpp"
@@ -49,22 +55,34 @@ std::uint64_t hash_signals(const std::vector<Eigen::VectorXd>& signals);
 
 class Store {
  public:
-  static constexpr int schema_version = 1;
+  /// 2: checksums and the head row. Version 1 stores (no checksums) are refused.
+  static constexpr int schema_version = 2;
   static constexpr int application_id = 0x494C4331;  // "ILC1"
 
+  enum class Access {
+    read_write,  ///< update, rollback, init
+    read_only,   ///< history, export: SQLITE_OPEN_READONLY, works on a read-only file or filesystem
+  };
+
   /// Creates the store at path from the job (its text, as given, is kept verbatim) with one
-  /// row per axis and the references. Built in a temporary file and moved into place, so a
-  /// crash never leaves a half-made store. Throws InputError when path exists.
+  /// row per axis and the references (each empty or of `samples` values). Built in a temporary
+  /// file and moved into place, so a crash never leaves a half-made store. Throws InputError
+  /// when path exists.
   static void create(const std::filesystem::path& path, const std::string& job_yaml,
                      const std::string& job_source, const std::vector<std::string>& axis_names,
                      const std::vector<std::string>& algorithms,
-                     const std::vector<Eigen::VectorXd>& references);
+                     const std::vector<Eigen::VectorXd>& references, Eigen::Index samples);
 
-  /// Opens an existing store. Throws InputError when the file is missing, is not an ilc store
-  /// or was written by a newer schema.
-  explicit Store(const std::filesystem::path& path);
+  /// Opens an existing store. Throws InputError (exit 2) when the file is missing, is not an
+  /// ilc store or was written by another schema version; Failure (exit 1) when it is an ilc
+  /// store that is damaged.
+  explicit Store(const std::filesystem::path& path, Access access = Access::read_write);
 
   const std::string& path() const { return path_; }
+  /// n, the samples per signal (from the checksummed head row).
+  Eigen::Index samples() const { return samples_; }
+  /// The number of axes (from the checksummed head row).
+  int axes() const { return axes_; }
   std::string job_yaml();
   std::string job_source();
   /// Per axis in job order; empty vectors for axes without a reference.
@@ -79,10 +97,16 @@ class Store {
   std::vector<TrialInfo> trials();
   /// The trial with this iteration that is active, else the last abandoned one.
   std::optional<TrialInfo> trial_at(long iteration);
+  /// The latest active trial whose measured signals equal `measured` bit for bit (any trial,
+  /// not only the last); `hash` is hash_signals(measured), compared first.
+  std::optional<TrialInfo> find_measured(std::uint64_t hash,
+                                         const std::vector<Eigen::VectorXd>& measured);
   /// All axes of a recorded trial. With signals = false the vectors in each record stay empty
   /// except next.u, next.z_hat, next.P and output (what the next update needs).
   std::vector<AxisRecord> load(std::int64_t trial, int axes, bool signals);
-  /// Appends trial `iteration` with one record per axis; returns its sequence number.
+  /// Appends trial `iteration` with one record per axis; returns its sequence number. Throws
+  /// Failure (nothing recorded) when a value cannot be stored exactly (NaN, a signal of the
+  /// wrong length).
   std::int64_t record(long iteration, std::uint64_t measured_hash, bool forced,
                       const std::vector<AxisRecord>& axes);
   /// Marks the active trials after iteration as abandoned; returns how many.
@@ -91,9 +115,30 @@ class Store {
   std::vector<HistoryRow> history();
 
  private:
-  Database db_;
+  struct Head {
+    std::int64_t samples = 0, axes = 0, trials = 0;
+    std::uint64_t digest = 0;
+  };
+  struct AxisRow;
+
   std::string path_;
-  Eigen::VectorXd signal(std::int64_t trial, int axis, const char* kind, bool required);
+  Database db_;
+  Eigen::Index samples_ = 0;
+  int axes_ = 0;
+  std::vector<std::string> axis_names_;
+  std::vector<Eigen::VectorXd> references_;
+
+  [[noreturn]] void damaged(const std::string& what) const;
+  void check_identity();
+  Head read_head();
+  void write_head(const Head& head);
+  void load_axes();
+  /// All trial rows in order, each checksum verified and the whole list checked against the head.
+  std::vector<TrialInfo> verified_trials();
+  TrialInfo verified_trial(std::int64_t trial);
+  std::string where(const TrialInfo& t, int axis) const;
+  Eigen::VectorXd signal(const TrialInfo& t, int axis, const char* kind, std::size_t expected_bytes,
+                         bool zero_allowed);
   void put_signal(std::int64_t trial, int axis, const char* kind, const Eigen::VectorXd& v);
 };
 

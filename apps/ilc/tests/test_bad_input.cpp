@@ -76,7 +76,7 @@ const std::vector<Case>& cases() {
       {"MissingReference", "init", job_with("    algorithm: adaptive", "    algorithm: adaptive\n    reference: nothere.csv"), "nothere.csv: cannot open"},
       {"NotAStore", "store", "this is not a database, just text\n", "s.db: not an ilc store"},
       {"OtherSqlite", "store_other", "", "s.db: not an ilc store (an SQLite file without the ilc application id)"},
-      {"NewerSchema", "store_newer", "", "s.db: store schema version 99 was written by a newer ilc, expected version 1 or older"},
+      {"NewerSchema", "store_newer", "", "s.db: store schema version 99 was written by a newer ilc, expected version 2 or older"},
       {"MissingStore", "store_missing", "", "missing.db: no such store"},
       {"MissingOption", "cli_missing_option", "", "--measured is required"},
       {"BadOptionValue", "cli_bad_value", "", "--iteration"},
@@ -136,7 +136,9 @@ TEST_P(BadInput, ExitsWithStatus2OneLineAndLeavesTheStoreUnchanged) {
     sql(dir / "s.db", "CREATE TABLE t(x); INSERT INTO t VALUES (1);");
     args = {"update", "--store", "s.db", "--measured", "y.csv", "--out", "u2.csv"};
   } else if (c.command == "store_newer") {
-    sql(dir / "s.db", "PRAGMA user_version=99");
+    // A newer ilc writes its version into the header and the meta table alike (one of them
+    // alone is damage, tested in test_store_damage.cpp).
+    sql(dir / "s.db", "PRAGMA user_version=99; UPDATE meta SET value = '99' WHERE key = 'schema_version'");
     args = {"update", "--store", "s.db", "--measured", "y.csv", "--out", "u2.csv"};
   } else if (c.command == "store_missing") {
     store = dir / "missing.db";
