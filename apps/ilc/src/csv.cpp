@@ -1,14 +1,14 @@
 #include "csv.hpp"
 
-#include "errors.hpp"
-#include "files.hpp"
-#include "numbers.hpp"
-
 #include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstring>
 #include <thread>
+
+#include "errors.hpp"
+#include "files.hpp"
+#include "numbers.hpp"
 
 namespace ilc::app {
 namespace {
@@ -61,11 +61,12 @@ bool trim_number(const char*& a, const char*& b) {
 }
 
 // Parses one well-formed line of ncols numbers into dest at row; false on anything unusual.
-bool parse_line_fast(const char* f, const char* line_end, std::size_t ncols, const std::vector<double*>& dest,
-                     Eigen::Index row) {
+bool parse_line_fast(const char* f, const char* line_end, std::size_t ncols,
+                     const std::vector<double*>& dest, Eigen::Index row) {
   if (line_end > f && line_end[-1] == '\r') --line_end;
   for (std::size_t c = 0; c < ncols; ++c) {
-    const char* fe = static_cast<const char*>(std::memchr(f, ',', static_cast<std::size_t>(line_end - f)));
+    const char* fe =
+        static_cast<const char*>(std::memchr(f, ',', static_cast<std::size_t>(line_end - f)));
     if (!fe) fe = line_end;
     if ((fe == line_end) != (c + 1 == ncols)) return false;
     const char* a = f;
@@ -91,7 +92,8 @@ bool parse_rows_parallel(const char* p, const char* end, Eigen::Index n, std::si
   std::vector<const char*> bounds{p};
   for (unsigned t = 1; t < threads; ++t) {
     const char* guess = std::max(bounds.back(), p + (end - p) * t / threads);
-    const char* nl = static_cast<const char*>(std::memchr(guess, '\n', static_cast<std::size_t>(end - guess)));
+    const char* nl =
+        static_cast<const char*>(std::memchr(guess, '\n', static_cast<std::size_t>(end - guess)));
     bounds.push_back(nl ? nl + 1 : end);
   }
   bounds.push_back(end);
@@ -116,7 +118,8 @@ bool parse_rows_parallel(const char* p, const char* end, Eigen::Index n, std::si
     const char* e = bounds[t + 1];
     Eigen::Index row = first[t];
     while (q < e) {
-      const char* eol = static_cast<const char*>(std::memchr(q, '\n', static_cast<std::size_t>(e - q)));
+      const char* eol =
+          static_cast<const char*>(std::memchr(q, '\n', static_cast<std::size_t>(e - q)));
       if (!eol) eol = e;
       if (!parse_line_fast(q, eol, ncols, dest, row)) {
         ok[t] = 0;
@@ -147,23 +150,28 @@ struct Header {
   std::vector<bool> seen;  // per axis
 };
 
-Header parse_header(std::string_view header, const Where& where, const std::vector<std::string>& axes,
-                    bool all_required, const std::string& expected_header) {
+Header parse_header(std::string_view header, const Where& where,
+                    const std::vector<std::string>& axes, bool all_required,
+                    const std::string& expected_header) {
   Header h;
   h.seen.assign(axes.size(), false);
   std::size_t pos = 0;
   std::size_t col_index = 0;
   while (true) {
     std::size_t comma = header.find(',', pos);
-    std::string_view raw = header.substr(pos, comma == std::string_view::npos ? std::string_view::npos : comma - pos);
+    std::string_view raw =
+        header.substr(pos, comma == std::string_view::npos ? std::string_view::npos : comma - pos);
     std::string_view name = trim(raw);
-    if (name.size() >= 2 && name.front() == '"' && name.back() == '"') name = name.substr(1, name.size() - 2);
+    if (name.size() >= 2 && name.front() == '"' && name.back() == '"')
+      name = name.substr(1, name.size() - 2);
     const std::size_t first = raw.find_first_not_of(" \t");
     const std::size_t col = pos + 1 + (first == std::string_view::npos ? 0 : first);
     if (parse_number(name))
-      throw InputError(where(1, col) + "missing header: found the number " + shown(name) + ", expected " +
+      throw InputError(where(1, col) + "missing header: found the number " + shown(name) +
+                       ", expected " + expected_header);
+    if (name.empty())
+      throw InputError(where(1, col) + "empty column name in the header, expected " +
                        expected_header);
-    if (name.empty()) throw InputError(where(1, col) + "empty column name in the header, expected " + expected_header);
     int axis = -2;
     if (name == "time" && col_index == 0) {
       axis = -1;
@@ -171,9 +179,10 @@ Header parse_header(std::string_view header, const Where& where, const std::vect
       for (std::size_t a = 0; a < axes.size(); ++a)
         if (axes[a] == name) axis = static_cast<int>(a);
       if (axis == -2) {
-        if (name == "time") throw InputError(where(1, col) + "column 'time' must be the first column");
-        throw InputError(where(1, col) + "unknown column " + shown(name) + ", expected one of the job's axes (" +
-                         join(axes) + ")");
+        if (name == "time")
+          throw InputError(where(1, col) + "column 'time' must be the first column");
+        throw InputError(where(1, col) + "unknown column " + shown(name) +
+                         ", expected one of the job's axes (" + join(axes) + ")");
       }
       if (h.seen[static_cast<std::size_t>(axis)])
         throw InputError(where(1, col) + "column " + shown(name) + " appears twice");
@@ -186,22 +195,23 @@ Header parse_header(std::string_view header, const Where& where, const std::vect
   }
   for (std::size_t a = 0; a < axes.size(); ++a)
     if (!h.seen[a] && all_required)
-      throw InputError(where(1, 1) + "missing column '" + escaped(axes[a]) + "' for axis " + escaped(axes[a]) +
-                       ", expected " + expected_header);
+      throw InputError(where(1, 1) + "missing column '" + escaped(axes[a]) + "' for axis " +
+                       escaped(axes[a]) + ", expected " + expected_header);
   return h;
 }
 
 // The data rows [p, end) (line 2 on): exactly n lines of ncols numbers, blank lines only at the
 // end. Fast path first (several threads for large files); on anything unusual the sequential
 // parser finds and reports the exact error.
-void parse_rows(const char* p, const char* const end, const Where& where, Eigen::Index n, std::size_t ncols,
-                const std::vector<double*>& dest) {
+void parse_rows(const char* p, const char* const end, const Where& where, Eigen::Index n,
+                std::size_t ncols, const std::vector<double*>& dest) {
   if (parse_rows_parallel(p, end, n, ncols, dest)) return;
   Eigen::Index row = 0;
   std::size_t line = 1;
   while (p < end) {
     ++line;
-    const char* eol = static_cast<const char*>(std::memchr(p, '\n', static_cast<std::size_t>(end - p)));
+    const char* eol =
+        static_cast<const char*>(std::memchr(p, '\n', static_cast<std::size_t>(end - p)));
     if (!eol) eol = end;
     const char* line_start = p;
     const char* line_end = eol;
@@ -213,19 +223,22 @@ void parse_rows(const char* p, const char* const end, const Where& where, Eigen:
       const char* rest = eol;
       while (rest < end && (*rest == '\n' || *rest == '\r' || is_blank(*rest))) ++rest;
       if (rest == end) break;
-      throw InputError(where(line, 1) + "blank line, expected " + std::to_string(ncols) + " comma-separated numbers");
+      throw InputError(where(line, 1) + "blank line, expected " + std::to_string(ncols) +
+                       " comma-separated numbers");
     }
     if (row == n)
-      throw InputError(where(line, 1) + "more than " + std::to_string(n) + " data rows, expected exactly " +
-                       std::to_string(n) + " (samples in the job)");
+      throw InputError(where(line, 1) + "more than " + std::to_string(n) +
+                       " data rows, expected exactly " + std::to_string(n) +
+                       " (samples in the job)");
     std::size_t c = 0;
     const char* f = line_start;
     while (true) {
       const char* fe = f;
       while (fe < line_end && *fe != ',') ++fe;
       if (c >= ncols)
-        throw InputError(where(line, column_of(line_start, f)) + "more than " + std::to_string(ncols) +
-                         " fields, expected " + std::to_string(ncols) + " as in the header");
+        throw InputError(where(line, column_of(line_start, f)) + "more than " +
+                         std::to_string(ncols) + " fields, expected " + std::to_string(ncols) +
+                         " as in the header");
       const char* a = f;
       const char* b = fe;
       const bool single_sign = trim_number(a, b);
@@ -234,9 +247,10 @@ void parse_rows(const char* p, const char* const end, const Where& where, Eigen:
       const std::string_view text(field, static_cast<std::size_t>(b - field));
       double v = 0.0;
       auto res = std::from_chars(a, b, v);
-      if (a == b && single_sign) throw InputError(where(line, column_of(line_start, f)) + "empty field, expected a number");
-      if (single_sign &&
-          (res.ec == std::errc::result_out_of_range || (res.ec == std::errc() && res.ptr == b && !std::isfinite(v))))
+      if (a == b && single_sign)
+        throw InputError(where(line, column_of(line_start, f)) + "empty field, expected a number");
+      if (single_sign && (res.ec == std::errc::result_out_of_range ||
+                          (res.ec == std::errc() && res.ptr == b && !std::isfinite(v))))
         throw InputError(where(line, column_of(line_start, field)) + "value " + shown(text) +
                          " is not finite, expected a finite number");
       if (!single_sign || res.ec != std::errc() || res.ptr != b)
@@ -248,14 +262,14 @@ void parse_rows(const char* p, const char* const end, const Where& where, Eigen:
       f = fe + 1;
     }
     if (c < ncols)
-      throw InputError(where(line, column_of(line_start, line_end)) + std::to_string(c) + " fields, expected " +
-                       std::to_string(ncols) + " as in the header");
+      throw InputError(where(line, column_of(line_start, line_end)) + std::to_string(c) +
+                       " fields, expected " + std::to_string(ncols) + " as in the header");
     ++row;
     p = eol < end ? eol + 1 : end;
   }
   if (row < n)
-    throw InputError(where(line, 1) + std::to_string(row) + " data rows, expected " + std::to_string(n) +
-                     " (samples in the job)");
+    throw InputError(where(line, 1) + std::to_string(row) + " data rows, expected " +
+                     std::to_string(n) + " (samples in the job)");
 }
 
 }  // namespace
@@ -268,23 +282,23 @@ std::vector<Eigen::VectorXd> parse_signals(std::string_view text, const std::str
   // A UTF-8 byte order mark is tolerated (spreadsheets write one).
   if (text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);
   if (trim(text).empty() || text.find_first_not_of(" \t\r\n") == std::string_view::npos)
-    throw InputError(where.source + ":1:1: empty file, expected " + expected_header + " and " + std::to_string(n) +
-                     " rows of numbers");
+    throw InputError(where.source + ":1:1: empty file, expected " + expected_header + " and " +
+                     std::to_string(n) + " rows of numbers");
 
   const char* const begin = text.data();
   const char* const end = begin + text.size();
   const char* eol = static_cast<const char*>(std::memchr(begin, '\n', text.size()));
   if (!eol) eol = end;
-  const Header header =
-      parse_header(std::string_view(begin, static_cast<std::size_t>(eol - begin)), where, axes, all_required,
-                   expected_header);
+  const Header header = parse_header(std::string_view(begin, static_cast<std::size_t>(eol - begin)),
+                                     where, axes, all_required, expected_header);
 
   std::vector<Eigen::VectorXd> out(axes.size());
   for (std::size_t a = 0; a < axes.size(); ++a)
     if (header.seen[a]) out[a].resize(n);
   std::vector<double*> dest(header.column_axis.size(), nullptr);
   for (std::size_t c = 0; c < header.column_axis.size(); ++c)
-    if (header.column_axis[c] >= 0) dest[c] = out[static_cast<std::size_t>(header.column_axis[c])].data();
+    if (header.column_axis[c] >= 0)
+      dest[c] = out[static_cast<std::size_t>(header.column_axis[c])].data();
   parse_rows(eol < end ? eol + 1 : end, end, where, n, header.column_axis.size(), dest);
   return out;
 }
@@ -294,7 +308,8 @@ std::size_t signal_file_bound(const std::vector<std::string>& axes, Eigen::Index
   for (const auto& a : axes) names += a.size();
   const std::size_t columns = axes.size() + 1;  // and a time column
   const std::size_t header = 4096 + 8 * (names + 8 + columns);
-  return header + (static_cast<std::size_t>(std::max<Eigen::Index>(n, 0)) + 1) * columns * max_field_bytes;
+  return header +
+         (static_cast<std::size_t>(std::max<Eigen::Index>(n, 0)) + 1) * columns * max_field_bytes;
 }
 
 std::vector<Eigen::VectorXd> read_signals(const std::filesystem::path& path,
@@ -303,16 +318,16 @@ std::vector<Eigen::VectorXd> read_signals(const std::filesystem::path& path,
   const std::size_t bound = signal_file_bound(axes, n);
   const MappedFile file(path, bound,
                         "a signal file of a header and " + std::to_string(n) + " rows of at most " +
-                            std::to_string(axes.size() + 1) + " numbers (" + std::to_string(max_field_bytes) +
-                            " bytes a field)");
+                            std::to_string(axes.size() + 1) + " numbers (" +
+                            std::to_string(max_field_bytes) + " bytes a field)");
   return parse_signals(file.text(), path.string(), axes, n, all_required);
 }
 
 namespace {
 
 // Rows [from, to) as CSV lines.
-void format_rows(std::string& out, const std::vector<Eigen::VectorXd>& columns, std::optional<double> sample_time,
-                 Eigen::Index from, Eigen::Index to) {
+void format_rows(std::string& out, const std::vector<Eigen::VectorXd>& columns,
+                 std::optional<double> sample_time, Eigen::Index from, Eigen::Index to) {
   out.reserve(static_cast<std::size_t>(to - from) * (columns.size() + (sample_time ? 1 : 0)) * 24);
   char buf[32];
   for (Eigen::Index t = from; t < to; ++t) {
@@ -333,7 +348,8 @@ void format_rows(std::string& out, const std::vector<Eigen::VectorXd>& columns, 
 }
 
 // The header and the rows in pieces, formatted by several threads for large signals.
-std::vector<std::string> format_parts(const std::vector<std::string>& axes, const std::vector<Eigen::VectorXd>& columns,
+std::vector<std::string> format_parts(const std::vector<std::string>& axes,
+                                      const std::vector<Eigen::VectorXd>& columns,
                                       std::optional<double> sample_time) {
   const Eigen::Index n = columns.empty() ? 0 : columns.front().size();
   const unsigned threads = worker_count(n);
@@ -348,8 +364,11 @@ std::vector<std::string> format_parts(const std::vector<std::string>& axes, cons
   std::vector<std::thread> pool;
   for (unsigned t = 0; t < threads; ++t) {
     const Eigen::Index from = n * t / threads, to = n * (t + 1) / threads;
-    if (threads == 1) format_rows(parts[1], columns, sample_time, from, to);
-    else pool.emplace_back([&, t, from, to] { format_rows(parts[t + 1], columns, sample_time, from, to); });
+    if (threads == 1)
+      format_rows(parts[1], columns, sample_time, from, to);
+    else
+      pool.emplace_back(
+          [&, t, from, to] { format_rows(parts[t + 1], columns, sample_time, from, to); });
   }
   for (auto& th : pool) th.join();
   return parts;

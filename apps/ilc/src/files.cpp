@@ -60,17 +60,14 @@ std::string read_bounded(int fd, const std::filesystem::path& path, std::size_t 
   return data;
 }
 
-// Opens path for reading: never blocks on a FIFO without a writer, refuses directories.
+// Opens path for reading (a FIFO waits for its writer, as any reader would); refuses directories.
 int open_for_reading(const std::filesystem::path& path, struct stat& st) {
-  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
+  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
   if (fd < 0) throw InputError(escaped(path.string()) + ": cannot open (" + errno_text() + ")");
   if (::fstat(fd, &st) != 0 || S_ISDIR(st.st_mode)) {
     ::close(fd);
     throw InputError(escaped(path.string()) + ": is a directory, expected a file");
   }
-  // Blocking reads from here on (a FIFO waits for its writer's data like any reader would).
-  const int flags = ::fcntl(fd, F_GETFL);
-  if (flags >= 0) ::fcntl(fd, F_SETFL, flags & ~O_NONBLOCK);
   return fd;
 }
 

@@ -22,9 +22,15 @@ std::string sqlite_message(sqlite3* db, int rc) {
 Database::Database(const std::filesystem::path& path, Mode mode) : path_(path.string()) {
   int flags = SQLITE_OPEN_NOMUTEX;
   switch (mode) {
-    case Mode::read_write: flags |= SQLITE_OPEN_READWRITE; break;
-    case Mode::read_only: flags |= SQLITE_OPEN_READONLY; break;
-    case Mode::create: flags |= SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE; break;
+    case Mode::read_write:
+      flags |= SQLITE_OPEN_READWRITE;
+      break;
+    case Mode::read_only:
+      flags |= SQLITE_OPEN_READONLY;
+      break;
+    case Mode::create:
+      flags |= SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE;
+      break;
   }
   int rc = sqlite3_open_v2(path_.c_str(), &db_, flags, nullptr);
   if (rc != SQLITE_OK) {
@@ -42,7 +48,8 @@ Database::~Database() { sqlite3_close(db_); }
 void Database::fail(const std::string& what) const {
   const int rc = sqlite3_extended_errcode(db_);
   if (damaged_file(rc))
-    throw Failure(path_ + ": the store is damaged: " + what + " (SQLite: " + sqlite3_errmsg(db_) + ")");
+    throw Failure(path_ + ": the store is damaged: " + what + " (SQLite: " + sqlite3_errmsg(db_) +
+                  ")");
   throw Failure(path_ + ": " + what + " (SQLite: " + sqlite3_errmsg(db_) + ")");
 }
 
@@ -61,13 +68,16 @@ Statement Database::prepare(const std::string& sql) { return Statement(*this, sq
 std::int64_t Database::last_insert_rowid() const { return sqlite3_last_insert_rowid(db_); }
 
 Statement::Statement(Database& db, const std::string& sql) : db_(&db) {
-  if (sqlite3_prepare_v2(db.handle(), sql.c_str(), static_cast<int>(sql.size()), &stmt_, nullptr) != SQLITE_OK)
+  if (sqlite3_prepare_v2(db.handle(), sql.c_str(), static_cast<int>(sql.size()), &stmt_, nullptr) !=
+      SQLITE_OK)
     db.fail("cannot prepare '" + sql.substr(0, 60) + "'");
 }
 
 Statement::~Statement() { sqlite3_finalize(stmt_); }
 
-Statement::Statement(Statement&& other) noexcept : db_(other.db_), stmt_(other.stmt_) { other.stmt_ = nullptr; }
+Statement::Statement(Statement&& other) noexcept : db_(other.db_), stmt_(other.stmt_) {
+  other.stmt_ = nullptr;
+}
 
 Statement& Statement::bind(int i, std::int64_t v) {
   if (sqlite3_bind_int64(stmt_, i, v) != SQLITE_OK) db_->fail("bind failed");
@@ -77,9 +87,12 @@ Statement& Statement::bind(int i, double v) {
   if (sqlite3_bind_double(stmt_, i, v) != SQLITE_OK) db_->fail("bind failed");
   return *this;
 }
-Statement& Statement::bind(int i, std::optional<double> v) { return v ? bind(i, *v) : bind_null(i); }
+Statement& Statement::bind(int i, std::optional<double> v) {
+  return v ? bind(i, *v) : bind_null(i);
+}
 Statement& Statement::bind(int i, std::string_view v) {
-  if (sqlite3_bind_text(stmt_, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT) != SQLITE_OK)
+  if (sqlite3_bind_text(stmt_, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT) !=
+      SQLITE_OK)
     db_->fail("bind failed");
   return *this;
 }
@@ -121,9 +134,13 @@ std::optional<double> Statement::optional_real(int col) const {
 bool Statement::is_null(int col) const { return sqlite3_column_type(stmt_, col) == SQLITE_NULL; }
 std::string Statement::text(int col) const {
   const auto* p = sqlite3_column_text(stmt_, col);
-  return p ? std::string(reinterpret_cast<const char*>(p), static_cast<std::size_t>(sqlite3_column_bytes(stmt_, col))) : std::string();
+  return p ? std::string(reinterpret_cast<const char*>(p),
+                         static_cast<std::size_t>(sqlite3_column_bytes(stmt_, col)))
+           : std::string();
 }
 const void* Statement::blob(int col) const { return sqlite3_column_blob(stmt_, col); }
-std::size_t Statement::blob_bytes(int col) const { return static_cast<std::size_t>(sqlite3_column_bytes(stmt_, col)); }
+std::size_t Statement::blob_bytes(int col) const {
+  return static_cast<std::size_t>(sqlite3_column_bytes(stmt_, col));
+}
 
 }  // namespace ilc::app

@@ -1,7 +1,8 @@
 #include "store.hpp"
 
-#include "errors.hpp"
-#include "files.hpp"
+#include <fcntl.h>
+#include <unistd.h>
+#include <xxhash.h>
 
 #include <algorithm>
 #include <bit>
@@ -10,23 +11,24 @@
 #include <cstdio>
 #include <cstring>
 #include <ctime>
-#include <fcntl.h>
-#include <unistd.h>
-#include <xxhash.h>
-
 #include <map>
+
+#include "errors.hpp"
+#include "files.hpp"
 
 namespace ilc::app {
 namespace {
 
-static_assert(std::endian::native == std::endian::little || std::endian::native == std::endian::big);
+static_assert(std::endian::native == std::endian::little ||
+              std::endian::native == std::endian::big);
 
 // Signals are stored as little-endian IEEE doubles whatever the host.
 std::vector<unsigned char> to_little_endian(const double* data, std::size_t count) {
   std::vector<unsigned char> out(count * 8);
   std::memcpy(out.data(), data, out.size());
   if constexpr (std::endian::native == std::endian::big)
-    for (std::size_t i = 0; i < count; ++i) std::reverse(out.begin() + 8 * i, out.begin() + 8 * i + 8);
+    for (std::size_t i = 0; i < count; ++i)
+      std::reverse(out.begin() + 8 * i, out.begin() + 8 * i + 8);
   return out;
 }
 
@@ -91,8 +93,10 @@ class Digest {
     return *this;
   }
   Digest& optional_real(std::optional<double> v) {
-    if (!v) buf_ += 'n';
-    else real(*v);
+    if (!v)
+      buf_ += 'n';
+    else
+      real(*v);
     return *this;
   }
   Digest& text(std::string_view s) {
@@ -167,12 +171,15 @@ std::filesystem::path checked_existing(const std::filesystem::path& path, Store:
   if (!std::filesystem::exists(path, ec))
     throw InputError(path.string() + ": no such store, expected a store created by 'ilc init'");
   if (std::filesystem::is_directory(path, ec))
-    throw InputError(path.string() + ": is a directory, expected a store file created by 'ilc init'");
+    throw InputError(path.string() +
+                     ": is a directory, expected a store file created by 'ilc init'");
   if (access == Store::Access::read_only) {
     if (::access(path.c_str(), R_OK) != 0)
-      throw InputError(path.string() + ": cannot open the store for reading (" + std::strerror(errno) + ")");
+      throw InputError(path.string() + ": cannot open the store for reading (" +
+                       std::strerror(errno) + ")");
   } else if (::access(path.c_str(), R_OK | W_OK) != 0) {
-    throw InputError(path.string() + ": cannot open the store for reading and writing (" + std::strerror(errno) + ")");
+    throw InputError(path.string() + ": cannot open the store for reading and writing (" +
+                     std::strerror(errno) + ")");
   }
   return path;
 }
@@ -223,14 +230,16 @@ void Store::create(const std::filesystem::path& path, const std::string& job_yam
                    const std::vector<Eigen::VectorXd>& references, Eigen::Index samples) {
   std::error_code ec;
   if (std::filesystem::exists(path, ec))
-    throw InputError(path.string() + ": the store exists already, expected a new file name (or remove it)");
+    throw InputError(path.string() +
+                     ": the store exists already, expected a new file name (or remove it)");
   if (samples < 2 || samples > max_samples)
-    throw Failure(path.string() + ": cannot create a store of " + std::to_string(samples) + " samples, expected 2.." +
-                  std::to_string(max_samples));
+    throw Failure(path.string() + ": cannot create a store of " + std::to_string(samples) +
+                  " samples, expected 2.." + std::to_string(max_samples));
   for (std::size_t a = 0; a < references.size(); ++a)
     if (references[a].size() != 0 && references[a].size() != samples)
       throw Failure(path.string() + ": the reference of axis " + axis_names.at(a) + " has " +
-                    std::to_string(references[a].size()) + " samples, expected " + std::to_string(samples));
+                    std::to_string(references[a].size()) + " samples, expected " +
+                    std::to_string(samples));
   auto dir = path.parent_path().empty() ? std::filesystem::path(".") : path.parent_path();
   std::string name = path.filename().string();
   name.insert(0, 1, '.');
@@ -247,11 +256,17 @@ void Store::create(const std::filesystem::path& path, const std::string& job_yam
       db.exec("PRAGMA application_id=" + std::to_string(application_id));
       db.exec("PRAGMA user_version=" + std::to_string(schema_version));
       auto meta = db.prepare("INSERT INTO meta(key, value) VALUES (?, ?)");
-      meta.bind(1, std::string_view("schema_version")).bind(2, std::to_string(schema_version)).run();
-      meta.bind(1, std::string_view("created_by")).bind(2, std::string_view("ilc " ILC_APP_VERSION)).run();
+      meta.bind(1, std::string_view("schema_version"))
+          .bind(2, std::to_string(schema_version))
+          .run();
+      meta.bind(1, std::string_view("created_by"))
+          .bind(2, std::string_view("ilc " ILC_APP_VERSION))
+          .run();
       meta.bind(1, std::string_view("created_at")).bind(2, now_utc()).run();
       const auto axes = static_cast<std::int64_t>(axis_names.size());
-      db.prepare("INSERT INTO head(id, samples, axes, trials, digest, checksum) VALUES (1, ?, ?, 0, ?, ?)")
+      db.prepare(
+            "INSERT INTO head(id, samples, axes, trials, digest, checksum) VALUES (1, ?, ?, 0, ?, "
+            "?)")
           .bind(1, static_cast<std::int64_t>(samples))
           .bind(2, axes)
           .bind(3, stored(empty_digest))
@@ -262,14 +277,16 @@ void Store::create(const std::filesystem::path& path, const std::string& job_yam
           .bind(2, job_yaml)
           .bind(3, stored(job_checksum(job_source, job_yaml)))
           .run();
-      auto ax = db.prepare("INSERT INTO axes(axis, name, algorithm, reference, checksum) VALUES (?, ?, ?, ?, ?)");
+      auto ax = db.prepare(
+          "INSERT INTO axes(axis, name, algorithm, reference, checksum) VALUES (?, ?, ?, ?, ?)");
       for (std::size_t a = 0; a < axis_names.size(); ++a) {
         const auto axis = static_cast<std::int64_t>(a);
         ax.bind(1, axis).bind(2, axis_names[a]).bind(3, algorithms[a]);
         Digest d = std::move(Digest("axes").integer(axis).text(axis_names[a]).text(algorithms[a]));
         std::vector<unsigned char> bytes;
         if (a < references.size() && references[a].size() > 0) {
-          bytes = to_little_endian(references[a].data(), static_cast<std::size_t>(references[a].size()));
+          bytes = to_little_endian(references[a].data(),
+                                   static_cast<std::size_t>(references[a].size()));
           ax.bind_blob(4, bytes.data(), bytes.size());
           ax.bind(5, stored(d.integer(1).with_bytes(bytes.data(), bytes.size())));
         } else {
@@ -278,15 +295,18 @@ void Store::create(const std::filesystem::path& path, const std::string& job_yam
         }
         ax.run();
       }
-      db.exec("INSERT INTO events(at, kind, detail) VALUES ('" + now_utc() + "', 'init', 'store created')");
+      db.exec("INSERT INTO events(at, kind, detail) VALUES ('" + now_utc() +
+              "', 'init', 'store created')");
       db.exec("COMMIT");
     }
     // Move into place without replacing a file that appeared meanwhile.
     if (::renameat2(AT_FDCWD, tmp.c_str(), AT_FDCWD, path.c_str(), RENAME_NOREPLACE) != 0) {
       int err = errno;
       if (err == EEXIST)
-        throw InputError(path.string() + ": the store exists already, expected a new file name (or remove it)");
-      throw Failure(path.string() + ": cannot move the new store into place (" + std::strerror(err) + ")");
+        throw InputError(path.string() +
+                         ": the store exists already, expected a new file name (or remove it)");
+      throw Failure(path.string() + ": cannot move the new store into place (" +
+                    std::strerror(err) + ")");
     }
     sync_directory(dir);
   } catch (...) {
@@ -319,7 +339,8 @@ void Store::check_identity() {
   const std::string header = raw_header(path_);
   const bool raw_id = big_endian_u32(header, 68) == static_cast<std::uint32_t>(application_id);
   auto not_store = [&](const std::string& why) {
-    throw InputError(path_ + ": not an ilc store (" + why + "), expected a store created by 'ilc init'");
+    throw InputError(path_ + ": not an ilc store (" + why +
+                     "), expected a store created by 'ilc init'");
   };
   // A PRAGMA reads the header (and rolls a hot journal back first).
   auto pragma = [&](const char* sql, std::int64_t& value) {
@@ -333,8 +354,10 @@ void Store::check_identity() {
     sqlite3_finalize(st);
     if (ok) return;
     if (code == SQLITE_READONLY_ROLLBACK)
-      throw Failure(path_ + ": the store has an interrupted update (a hot journal) that a read-only open cannot roll "
-                    "back; run 'ilc update' or 'ilc rollback' on it with write access first");
+      throw Failure(
+          path_ +
+          ": the store has an interrupted update (a hot journal) that a read-only open cannot roll "
+          "back; run 'ilc update' or 'ilc rollback' on it with write access first");
     if (raw_id) damaged("SQLite cannot read it (" + msg + ")");
     not_store(msg);
   };
@@ -354,9 +377,11 @@ void Store::check_identity() {
     return found == 3;
   };
   if (app != application_id) {
-    if (has_store_tables()) damaged("the application id in its header is " + std::to_string(app) + ", expected " +
-                                    std::to_string(application_id));
-    not_store(app == 0 ? "an SQLite file without the ilc application id" : "an SQLite file of another application");
+    if (has_store_tables())
+      damaged("the application id in its header is " + std::to_string(app) + ", expected " +
+              std::to_string(application_id));
+    not_store(app == 0 ? "an SQLite file without the ilc application id"
+                       : "an SQLite file of another application");
   }
   if (version == schema_version) return;
   // Another version: believed only when the meta table says the same (a flipped header byte is
@@ -364,8 +389,8 @@ void Store::check_identity() {
   std::optional<std::int64_t> meta_version;
   {
     sqlite3_stmt* st = nullptr;
-    if (sqlite3_prepare_v2(db_.handle(), "SELECT value FROM meta WHERE key = 'schema_version'", -1, &st, nullptr) ==
-            SQLITE_OK &&
+    if (sqlite3_prepare_v2(db_.handle(), "SELECT value FROM meta WHERE key = 'schema_version'", -1,
+                           &st, nullptr) == SQLITE_OK &&
         sqlite3_step(st) == SQLITE_ROW) {
       const auto* text = reinterpret_cast<const char*>(sqlite3_column_text(st, 0));
       if (text && std::to_string(version) == text) meta_version = version;
@@ -373,15 +398,17 @@ void Store::check_identity() {
     sqlite3_finalize(st);
   }
   if (!meta_version)
-    damaged("the schema version in its header is " + std::to_string(version) + " and its meta table disagrees");
+    damaged("the schema version in its header is " + std::to_string(version) +
+            " and its meta table disagrees");
   if (version > schema_version)
     throw InputError(path_ + ": store schema version " + std::to_string(version) +
-                     " was written by a newer ilc, expected version " + std::to_string(schema_version) +
-                     " or older (upgrade ilc)");
+                     " was written by a newer ilc, expected version " +
+                     std::to_string(schema_version) + " or older (upgrade ilc)");
   throw InputError(path_ + ": store schema version " + std::to_string(version) +
                    " was written by an older ilc without checksums, expected version " +
                    std::to_string(schema_version) +
-                   " (this ilc does not migrate it: read it with the older ilc, or start a new store with 'ilc init')");
+                   " (this ilc does not migrate it: read it with the older ilc, or start a new "
+                   "store with 'ilc init')");
 }
 
 Store::Head Store::read_head() {
@@ -392,10 +419,12 @@ Store::Head Store::read_head() {
   h.axes = st.integer(1);
   h.trials = st.integer(2);
   h.digest = static_cast<std::uint64_t>(st.integer(3));
-  if (static_cast<std::uint64_t>(st.integer(4)) != head_checksum(h.samples, h.axes, h.trials, h.digest))
+  if (static_cast<std::uint64_t>(st.integer(4)) !=
+      head_checksum(h.samples, h.axes, h.trials, h.digest))
     damaged("its head row (samples, axes, trials) fails its checksum");
   if (h.samples < 2 || h.samples > max_samples || h.axes < 1 || h.axes > 100000 || h.trials < 0)
-    damaged("its head row holds " + std::to_string(h.samples) + " samples, " + std::to_string(h.axes) + " axes");
+    damaged("its head row holds " + std::to_string(h.samples) + " samples, " +
+            std::to_string(h.axes) + " axes");
   return h;
 }
 
@@ -413,11 +442,14 @@ void Store::load_axes() {
   references_.assign(static_cast<std::size_t>(axes_), Eigen::VectorXd());
   std::vector<bool> seen(static_cast<std::size_t>(axes_), false);
   const auto bytes = static_cast<std::size_t>(samples_) * 8;
-  auto st = db_.prepare("SELECT axis, name, algorithm, reference, typeof(reference), checksum FROM axes ORDER BY axis");
+  auto st = db_.prepare(
+      "SELECT axis, name, algorithm, reference, typeof(reference), checksum FROM axes ORDER BY "
+      "axis");
   while (st.step()) {
     const std::int64_t axis = st.integer(0);
     if (axis < 0 || axis >= axes_ || seen[static_cast<std::size_t>(axis)])
-      damaged("axis row " + std::to_string(axis) + " is out of range or repeated (" + std::to_string(axes_) + " axes)");
+      damaged("axis row " + std::to_string(axis) + " is out of range or repeated (" +
+              std::to_string(axes_) + " axes)");
     const auto a = static_cast<std::size_t>(axis);
     seen[a] = true;
     axis_names_[a] = st.text(1);
@@ -430,13 +462,15 @@ void Store::load_axes() {
       sum = d.integer(0).value();
     } else {
       if (type != "blob" || st.blob_bytes(3) != bytes)
-        damaged(label + ": its reference is a " + type + " of " + std::to_string(st.blob_bytes(3)) + " bytes, expected " +
-                std::to_string(bytes) + " bytes (" + std::to_string(samples_) + " doubles)");
+        damaged(label + ": its reference is a " + type + " of " + std::to_string(st.blob_bytes(3)) +
+                " bytes, expected " + std::to_string(bytes) + " bytes (" +
+                std::to_string(samples_) + " doubles)");
       sum = d.integer(1).with_bytes(st.blob(3), bytes);
       references_[a].resize(samples_);
       from_little_endian(st.blob(3), bytes, references_[a].data());
     }
-    if (static_cast<std::uint64_t>(st.integer(5)) != sum) damaged(label + ": its row fails its checksum");
+    if (static_cast<std::uint64_t>(st.integer(5)) != sum)
+      damaged(label + ": its row fails its checksum");
   }
   for (std::size_t a = 0; a < seen.size(); ++a)
     if (!seen[a]) damaged("axis " + std::to_string(a) + " is missing");
@@ -446,7 +480,8 @@ std::string Store::job_yaml() {
   auto st = db_.prepare("SELECT source, yaml, checksum FROM job WHERE id = 1");
   if (!st.step()) damaged("it has no job");
   std::string source = st.text(0), yaml = st.text(1);
-  if (static_cast<std::uint64_t>(st.integer(2)) != job_checksum(source, yaml)) damaged("the job text fails its checksum");
+  if (static_cast<std::uint64_t>(st.integer(2)) != job_checksum(source, yaml))
+    damaged("the job text fails its checksum");
   return yaml;
 }
 
@@ -454,7 +489,8 @@ std::string Store::job_source() {
   auto st = db_.prepare("SELECT source, yaml, checksum FROM job WHERE id = 1");
   if (!st.step()) damaged("it has no job");
   std::string source = st.text(0), yaml = st.text(1);
-  if (static_cast<std::uint64_t>(st.integer(2)) != job_checksum(source, yaml)) damaged("the job text fails its checksum");
+  if (static_cast<std::uint64_t>(st.integer(2)) != job_checksum(source, yaml))
+    damaged("the job text fails its checksum");
   return source;
 }
 
@@ -463,13 +499,15 @@ std::vector<Eigen::VectorXd> Store::references() { return references_; }
 void Store::begin() { db_.exec("BEGIN IMMEDIATE"); }
 void Store::commit() { db_.exec("COMMIT"); }
 void Store::rollback_transaction() {
-  if (!sqlite3_get_autocommit(db_.handle())) sqlite3_exec(db_.handle(), "ROLLBACK", nullptr, nullptr, nullptr);
+  if (!sqlite3_get_autocommit(db_.handle()))
+    sqlite3_exec(db_.handle(), "ROLLBACK", nullptr, nullptr, nullptr);
 }
 
 std::vector<TrialInfo> Store::verified_trials() {
   std::vector<TrialInfo> out;
   auto st = db_.prepare(
-      "SELECT trial, iteration, abandoned, forced, measured_hash, recorded_at, checksum FROM trials ORDER BY trial");
+      "SELECT trial, iteration, abandoned, forced, measured_hash, recorded_at, checksum FROM "
+      "trials ORDER BY trial");
   std::uint64_t digest = empty_digest;
   while (st.step()) {
     TrialInfo t;
@@ -481,16 +519,17 @@ std::vector<TrialInfo> Store::verified_trials() {
     t.measured_hash = static_cast<std::uint64_t>(st.integer(4));
     t.recorded_at = st.text(5);
     const auto sum = static_cast<std::uint64_t>(st.integer(6));
-    if ((abandoned != 0 && abandoned != 1) || (forced != 0 && forced != 1) || sum != trial_checksum(t))
-      damaged("the row of trial record " + std::to_string(t.trial) + " (iteration " + std::to_string(iteration) +
-              ") fails its checksum");
+    if ((abandoned != 0 && abandoned != 1) || (forced != 0 && forced != 1) ||
+        sum != trial_checksum(t))
+      damaged("the row of trial record " + std::to_string(t.trial) + " (iteration " +
+              std::to_string(iteration) + ") fails its checksum");
     digest = chain(digest, sum);
     out.push_back(std::move(t));
   }
   const Head head = read_head();
   if (static_cast<std::int64_t>(out.size()) != head.trials || digest != head.digest)
-    damaged("its list of trials (" + std::to_string(out.size()) + " rows) does not match the head row (" +
-            std::to_string(head.trials) + " trials)");
+    damaged("its list of trials (" + std::to_string(out.size()) +
+            " rows) does not match the head row (" + std::to_string(head.trials) + " trials)");
   return out;
 }
 
@@ -514,12 +553,14 @@ std::optional<TrialInfo> Store::trial_at(long iteration) {
   for (auto& t : verified_trials()) {
     if (t.iteration != iteration) continue;
     // Active first, then the latest record.
-    if (!found || (found->abandoned && !t.abandoned) || (found->abandoned == t.abandoned)) found = t;
+    if (!found || (found->abandoned && !t.abandoned) || (found->abandoned == t.abandoned))
+      found = t;
   }
   return found;
 }
 
-std::optional<TrialInfo> Store::find_measured(std::uint64_t hash, const std::vector<Eigen::VectorXd>& measured) {
+std::optional<TrialInfo> Store::find_measured(std::uint64_t hash,
+                                              const std::vector<Eigen::VectorXd>& measured) {
   if (static_cast<int>(measured.size()) != axes_) return std::nullopt;
   auto all = verified_trials();
   for (auto it = all.rbegin(); it != all.rend(); ++it) {
@@ -528,7 +569,8 @@ std::optional<TrialInfo> Store::find_measured(std::uint64_t hash, const std::vec
     for (int a = 0; a < axes_ && same; ++a) {
       const Eigen::VectorXd& m = measured[static_cast<std::size_t>(a)];
       if (m.size() != samples_) return std::nullopt;
-      const Eigen::VectorXd v = signal(*it, a, "measured", static_cast<std::size_t>(samples_) * 8, false);
+      const Eigen::VectorXd v =
+          signal(*it, a, "measured", static_cast<std::size_t>(samples_) * 8, false);
       same = std::memcmp(v.data(), m.data(), static_cast<std::size_t>(samples_) * 8) == 0;
     }
     if (same) return *it;
@@ -537,15 +579,20 @@ std::optional<TrialInfo> Store::find_measured(std::uint64_t hash, const std::vec
 }
 
 std::string Store::where(const TrialInfo& t, int axis) const {
-  std::string s = "trial " + std::to_string(t.iteration) + " (record " + std::to_string(t.trial) + ")";
-  if (axis >= 0 && axis < axes_) s += ", axis " + escaped(axis_names_[static_cast<std::size_t>(axis)]);
-  else if (axis >= 0) s += ", axis " + std::to_string(axis);
+  std::string s =
+      "trial " + std::to_string(t.iteration) + " (record " + std::to_string(t.trial) + ")";
+  if (axis >= 0 && axis < axes_)
+    s += ", axis " + escaped(axis_names_[static_cast<std::size_t>(axis)]);
+  else if (axis >= 0)
+    s += ", axis " + std::to_string(axis);
   return s;
 }
 
-Eigen::VectorXd Store::signal(const TrialInfo& t, int axis, const char* kind, std::size_t expected_bytes,
-                              bool zero_allowed) {
-  auto st = db_.prepare("SELECT rowid, typeof(data), length(data), checksum FROM signals WHERE trial = ? AND axis = ? AND kind = ?");
+Eigen::VectorXd Store::signal(const TrialInfo& t, int axis, const char* kind,
+                              std::size_t expected_bytes, bool zero_allowed) {
+  auto st = db_.prepare(
+      "SELECT rowid, typeof(data), length(data), checksum FROM signals WHERE trial = ? AND axis = "
+      "? AND kind = ?");
   st.bind(1, t.trial).bind(2, static_cast<std::int64_t>(axis)).bind(3, std::string_view(kind));
   if (!st.step()) damaged(where(t, axis) + ": signal '" + kind + "' is missing");
   const std::int64_t rowid = st.integer(0);
@@ -553,10 +600,12 @@ Eigen::VectorXd Store::signal(const TrialInfo& t, int axis, const char* kind, st
   const std::int64_t length = st.integer(2);
   const auto sum = static_cast<std::uint64_t>(st.integer(3));
   // The length is checked before anything is copied.
-  const bool length_ok = length >= 0 && (static_cast<std::size_t>(length) == expected_bytes || (zero_allowed && length == 0));
+  const bool length_ok = length >= 0 && (static_cast<std::size_t>(length) == expected_bytes ||
+                                         (zero_allowed && length == 0));
   if (type != "blob" || !length_ok)
-    damaged(where(t, axis) + ": signal '" + kind + "' is a " + type + " of " + std::to_string(length) +
-            " bytes, expected " + std::to_string(expected_bytes) + " bytes");
+    damaged(where(t, axis) + ": signal '" + kind + "' is a " + type + " of " +
+            std::to_string(length) + " bytes, expected " + std::to_string(expected_bytes) +
+            " bytes");
   const auto bytes = static_cast<std::size_t>(length);
   Eigen::VectorXd v(static_cast<Eigen::Index>(bytes / 8));
   if (bytes > 0) {
@@ -567,20 +616,24 @@ Eigen::VectorXd Store::signal(const TrialInfo& t, int axis, const char* kind, st
       db_.fail(where(t, axis) + ": cannot open signal '" + std::string(kind) + "'");
     }
     const bool size_ok = static_cast<std::size_t>(sqlite3_blob_bytes(blob)) == bytes;
-    const int rc = size_ok ? sqlite3_blob_read(blob, v.data(), static_cast<int>(bytes), 0) : SQLITE_OK;
+    const int rc =
+        size_ok ? sqlite3_blob_read(blob, v.data(), static_cast<int>(bytes), 0) : SQLITE_OK;
     sqlite3_blob_close(blob);
     if (!size_ok) damaged(where(t, axis) + ": signal '" + kind + "' changed its length");
-    if (rc != SQLITE_OK) db_.fail(where(t, axis) + ": cannot read signal '" + std::string(kind) + "'");
+    if (rc != SQLITE_OK)
+      db_.fail(where(t, axis) + ": cannot read signal '" + std::string(kind) + "'");
   }
   const std::uint64_t expected =
       Digest("signals").integer(t.trial).integer(axis).text(kind).with_bytes(v.data(), bytes);
   if (sum != expected) damaged(where(t, axis) + ": signal '" + kind + "' fails its checksum");
-  if constexpr (std::endian::native == std::endian::big) from_little_endian(v.data(), bytes, v.data());
+  if constexpr (std::endian::native == std::endian::big)
+    from_little_endian(v.data(), bytes, v.data());
   return v;
 }
 
 void Store::put_signal(std::int64_t trial, int axis, const char* kind, const Eigen::VectorXd& v) {
-  auto st = db_.prepare("INSERT INTO signals(trial, axis, kind, data, checksum) VALUES (?, ?, ?, ?, ?)");
+  auto st =
+      db_.prepare("INSERT INTO signals(trial, axis, kind, data, checksum) VALUES (?, ?, ?, ?, ?)");
   st.bind(1, trial).bind(2, static_cast<std::int64_t>(axis)).bind(3, std::string_view(kind));
   Digest d = std::move(Digest("signals").integer(trial).integer(axis).text(kind));
   std::vector<unsigned char> swapped;
@@ -622,7 +675,8 @@ struct Store::AxisRow {
         .value();
   }
   static constexpr const char* columns =
-      "SELECT trial, axis, kappa, p, r_delta, norm_inf, norm_2, clipped, diverging, growth, next_iteration, next_p, "
+      "SELECT trial, axis, kappa, p, r_delta, norm_inf, norm_2, clipped, diverging, growth, "
+      "next_iteration, next_p, "
       "next_P_rows, checksum FROM trial_axes ";
   /// The row at the statement's current position; false when its checksum does not match.
   bool read(const Statement& st) {
@@ -639,8 +693,8 @@ struct Store::AxisRow {
     next_iteration = st.integer(10);
     next_p = st.real(11);
     next_P_rows = st.integer(12);
-    return static_cast<std::uint64_t>(st.integer(13)) == checksum() && (clipped == 0 || clipped == 1) &&
-           (diverging == 0 || diverging == 1);
+    return static_cast<std::uint64_t>(st.integer(13)) == checksum() &&
+           (clipped == 0 || clipped == 1) && (diverging == 0 || diverging == 1);
   }
 };
 
@@ -656,13 +710,17 @@ std::vector<AxisRecord> Store::load(std::int64_t trial, int axes, bool signals) 
   while (st.step()) {
     AxisRow row;
     const bool ok = row.read(st);
-    if (row.trial != trial || row.axis < 0 || row.axis >= axes || seen[static_cast<std::size_t>(row.axis)])
-      damaged(where(info, -1) + ": axis row " + std::to_string(row.axis) + " is out of range or repeated");
+    if (row.trial != trial || row.axis < 0 || row.axis >= axes ||
+        seen[static_cast<std::size_t>(row.axis)])
+      damaged(where(info, -1) + ": axis row " + std::to_string(row.axis) +
+              " is out of range or repeated");
     const int axis = static_cast<int>(row.axis);
-    if (!ok) damaged(where(info, axis) + ": its learning state (iteration, p, growth, report) fails its checksum");
+    if (!ok)
+      damaged(where(info, axis) +
+              ": its learning state (iteration, p, growth, report) fails its checksum");
     if (row.next_P_rows != 0 && row.next_P_rows != samples_)
-      damaged(where(info, axis) + ": P has " + std::to_string(row.next_P_rows) + " rows, expected 0 or " +
-              std::to_string(samples_));
+      damaged(where(info, axis) + ": P has " + std::to_string(row.next_P_rows) +
+              " rows, expected 0 or " + std::to_string(samples_));
     seen[static_cast<std::size_t>(axis)] = true;
     AxisRecord& r = out[static_cast<std::size_t>(axis)];
     r.report.iteration = info.iteration;
@@ -680,7 +738,8 @@ std::vector<AxisRecord> Store::load(std::int64_t trial, int axes, bool signals) 
     r.next.z_hat = signal(info, axis, "z_hat", n_bytes, true);
     if (row.next_P_rows > 0) {
       const auto P_rows = static_cast<Eigen::Index>(row.next_P_rows);
-      Eigen::VectorXd flat = signal(info, axis, "P", n_bytes * static_cast<std::size_t>(P_rows), false);
+      Eigen::VectorXd flat =
+          signal(info, axis, "P", n_bytes * static_cast<std::size_t>(P_rows), false);
       r.next.P = Eigen::Map<Eigen::MatrixXd>(flat.data(), P_rows, P_rows);
     }
     r.output = r.clipped ? signal(info, axis, "output", n_bytes, false) : r.next.u;
@@ -697,28 +756,38 @@ std::vector<AxisRecord> Store::load(std::int64_t trial, int axes, bool signals) 
 std::int64_t Store::record(long iteration, std::uint64_t measured_hash, bool forced,
                            const std::vector<AxisRecord>& axes) {
   if (static_cast<int>(axes.size()) != axes_)
-    throw Failure(path_ + ": cannot record " + std::to_string(axes.size()) + " axes, the store has " +
-                  std::to_string(axes_) + "; nothing recorded");
+    throw Failure(path_ + ": cannot record " + std::to_string(axes.size()) +
+                  " axes, the store has " + std::to_string(axes_) + "; nothing recorded");
   // Everything is checked before the first row is written: SQLite would store NaN as NULL and
   // a wrong length would be read back as damage.
   for (std::size_t i = 0; i < axes.size(); ++i) {
     const AxisRecord& r = axes[i];
     auto refuse = [&](const std::string& what) {
-      throw Failure(path_ + ": axis " + escaped(axis_names_[i]) + ": " + what + "; nothing recorded");
+      throw Failure(path_ + ": axis " + escaped(axis_names_[i]) + ": " + what +
+                    "; nothing recorded");
     };
-    for (const auto& [name, v] : {std::pair<const char*, std::optional<double>>{"kappa", r.report.kappa},
-                                  {"p", r.report.p}, {"r_delta", r.report.r_delta}, {"|z|_inf", r.report.norm_inf},
-                                  {"|z|_2", r.report.norm_2}, {"the next p", r.next.p}})
+    for (const auto& [name, v] :
+         {std::pair<const char*, std::optional<double>>{"kappa", r.report.kappa},
+          {"p", r.report.p},
+          {"r_delta", r.report.r_delta},
+          {"|z|_inf", r.report.norm_inf},
+          {"|z|_2", r.report.norm_2},
+          {"the next p", r.next.p}})
       if (v && std::isnan(*v)) refuse(std::string(name) + " is NaN, expected a number");
-    for (const auto& [name, v] : {std::pair<const char*, const Eigen::VectorXd*>{"measured", &r.measured},
-                                  {"applied", &r.applied}, {"u", &r.next.u}, {"output", &r.output}})
+    for (const auto& [name, v] :
+         {std::pair<const char*, const Eigen::VectorXd*>{"measured", &r.measured},
+          {"applied", &r.applied},
+          {"u", &r.next.u},
+          {"output", &r.output}})
       if (v->size() != samples_)
-        refuse(std::string(name) + " has " + std::to_string(v->size()) + " samples, expected " + std::to_string(samples_));
+        refuse(std::string(name) + " has " + std::to_string(v->size()) + " samples, expected " +
+               std::to_string(samples_));
     if (r.next.z_hat.size() != 0 && r.next.z_hat.size() != samples_)
-      refuse("z_hat has " + std::to_string(r.next.z_hat.size()) + " samples, expected 0 or " + std::to_string(samples_));
+      refuse("z_hat has " + std::to_string(r.next.z_hat.size()) + " samples, expected 0 or " +
+             std::to_string(samples_));
     if (r.next.P.size() != 0 && (r.next.P.rows() != samples_ || r.next.P.cols() != samples_))
-      refuse("P is " + std::to_string(r.next.P.rows()) + "x" + std::to_string(r.next.P.cols()) + ", expected " +
-             std::to_string(samples_) + "x" + std::to_string(samples_));
+      refuse("P is " + std::to_string(r.next.P.rows()) + "x" + std::to_string(r.next.P.cols()) +
+             ", expected " + std::to_string(samples_) + "x" + std::to_string(samples_));
   }
   Head head = read_head();
   TrialInfo t;
@@ -734,7 +803,8 @@ std::int64_t Store::record(long iteration, std::uint64_t measured_hash, bool for
   }
   const std::uint64_t trial_sum = trial_checksum(t);
   db_.prepare(
-         "INSERT INTO trials(trial, iteration, abandoned, forced, measured_hash, recorded_at, checksum) VALUES (?, ?, 0, "
+         "INSERT INTO trials(trial, iteration, abandoned, forced, measured_hash, recorded_at, "
+         "checksum) VALUES (?, ?, 0, "
          "?, ?, ?, ?)")
       .bind(1, t.trial)
       .bind(2, static_cast<std::int64_t>(iteration))
@@ -747,8 +817,10 @@ std::int64_t Store::record(long iteration, std::uint64_t measured_hash, bool for
   head.digest = chain(head.digest, trial_sum);
   write_head(head);
   auto st = db_.prepare(
-      "INSERT INTO trial_axes(trial, axis, kappa, p, r_delta, norm_inf, norm_2, clipped, diverging, growth, "
-      "next_iteration, next_p, next_P_rows, checksum) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
+      "INSERT INTO trial_axes(trial, axis, kappa, p, r_delta, norm_inf, norm_2, clipped, "
+      "diverging, growth, "
+      "next_iteration, next_p, next_P_rows, checksum) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, "
+      "?, ?)");
   for (std::size_t i = 0; i < axes.size(); ++i) {
     const AxisRecord& r = axes[i];
     const int axis = static_cast<int>(i);
@@ -806,7 +878,11 @@ int Store::abandon_after(long iteration) {
 }
 
 void Store::add_event(const std::string& kind, const std::string& detail) {
-  db_.prepare("INSERT INTO events(at, kind, detail) VALUES (?, ?, ?)").bind(1, now_utc()).bind(2, kind).bind(3, detail).run();
+  db_.prepare("INSERT INTO events(at, kind, detail) VALUES (?, ?, ?)")
+      .bind(1, now_utc())
+      .bind(2, kind)
+      .bind(3, detail)
+      .run();
 }
 
 std::vector<HistoryRow> Store::history() {
@@ -820,9 +896,11 @@ std::vector<HistoryRow> Store::history() {
     AxisRow row;
     const bool ok = row.read(st);
     const auto it = index.find(row.trial);
-    if (it == index.end()) damaged("trial record " + std::to_string(row.trial) + " has a state but no trial row");
+    if (it == index.end())
+      damaged("trial record " + std::to_string(row.trial) + " has a state but no trial row");
     const TrialInfo& t = all[it->second];
-    if (row.axis < 0 || row.axis >= axes_) damaged(where(t, -1) + ": axis row " + std::to_string(row.axis) + " is out of range");
+    if (row.axis < 0 || row.axis >= axes_)
+      damaged(where(t, -1) + ": axis row " + std::to_string(row.axis) + " is out of range");
     if (!ok) damaged(where(t, static_cast<int>(row.axis)) + ": its report fails its checksum");
     ++count[it->second];
     HistoryRow h;
@@ -840,7 +918,8 @@ std::vector<HistoryRow> Store::history() {
   }
   for (std::size_t i = 0; i < all.size(); ++i)
     if (count[i] != axes_)
-      damaged(where(all[i], -1) + ": " + std::to_string(count[i]) + " axis rows, expected " + std::to_string(axes_));
+      damaged(where(all[i], -1) + ": " + std::to_string(count[i]) + " axis rows, expected " +
+              std::to_string(axes_));
   return out;
 }
 

@@ -8,28 +8,27 @@
 // damaged: ..." naming the trial and the axis.
 #pragma once
 
-#include "sqlite.hpp"
-
-#include <ilc/algorithms.hpp>
-
 #include <cstdint>
 #include <filesystem>
+#include <ilc/algorithms.hpp>
 #include <optional>
 #include <string>
 #include <vector>
+
+#include "sqlite.hpp"
 
 namespace ilc::app {
 
 /// One axis of one recorded trial k.
 struct AxisRecord {
-  ilc::TrialReport report;       ///< kappa_k, p_k, r_Delta,k, norms of z_k
-  ilc::LearningState next;       ///< the learning state after the trial (u_{k+1} as computed)
-  Eigen::VectorXd measured;      ///< y_k as read from the file
-  Eigen::VectorXd applied;       ///< the input applied in trial k
-  Eigen::VectorXd output;        ///< u_{k+1} as written (clipped); equals next.u when !clipped
+  ilc::TrialReport report;   ///< kappa_k, p_k, r_Delta,k, norms of z_k
+  ilc::LearningState next;   ///< the learning state after the trial (u_{k+1} as computed)
+  Eigen::VectorXd measured;  ///< y_k as read from the file
+  Eigen::VectorXd applied;   ///< the input applied in trial k
+  Eigen::VectorXd output;    ///< u_{k+1} as written (clipped); equals next.u when !clipped
   bool clipped = false;
-  bool diverging = false;        ///< the watchdog fired on this trial
-  int growth = 0;                ///< consecutive trials up to k in which |z|_2 grew
+  bool diverging = false;  ///< the watchdog fired on this trial
+  int growth = 0;          ///< consecutive trials up to k in which |z|_2 grew
 };
 
 struct TrialInfo {
