@@ -13,6 +13,7 @@ option(ILC_BUILD_APP "Build the ilc command-line tool" ${ILC_TOP_LEVEL})
 option(ILC_BUILD_ROBOT "Build the MuJoCo robot experiment" ${ILC_TOP_LEVEL})
 option(ILC_WERROR "Treat warnings as errors" OFF)
 option(ILC_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(ILC_BUILD_FUZZ "Build the libFuzzer harnesses in fuzz/ (clang only; see scripts/test.sh)" OFF)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -62,6 +63,10 @@ if(ILC_BUILD_ROBOT AND EXISTS ${PROJECT_SOURCE_DIR}/robot/CMakeLists.txt)
 endif()
 if(ILC_BUILD_APP AND EXISTS ${PROJECT_SOURCE_DIR}/apps/ilc/CMakeLists.txt)
   add_subdirectory(apps/ilc)
+endif()
+if(ILC_BUILD_FUZZ)
+  enable_testing()
+  add_subdirectory(fuzz)
 endif()
 
 # Install and export so that find_package(ilc) works.
