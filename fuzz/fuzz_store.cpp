@@ -46,6 +46,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::string& path = store_path();
   for (const auto access :
        {ilc::app::Store::Access::read_only, ilc::app::Store::Access::read_write}) {
+    std::remove(path.c_str());  // a fresh inode for each open
     {
       std::ofstream f(path, std::ios::binary | std::ios::trunc);
       f.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));

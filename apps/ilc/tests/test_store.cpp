@@ -374,9 +374,10 @@ TEST(StoreIdentity, ATextFileOrAnotherDatabaseIsStillNotAStore) {
 
 // ---- Random bit flips and truncations ----------------------------------------------------
 
-// A store after three trials of n = 500 (signals fill most of its pages), the u that the next
-// update writes from it, and its file bytes.
-constexpr Eigen::Index dense_n = 500;
+// A store after three trials of n = 3000: each signal (24 kB) spills from its 16 kB page into
+// overflow pages, so the newest trial's signals end the file and a truncation hits them. Also
+// the u that the next update writes from it, and the store's bytes.
+constexpr Eigen::Index dense_n = 3000;
 class DamageBase : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -446,24 +447,25 @@ TEST_P(Damage, RandomBitFlipGivesTheSameUOrExit1) {
             << 50 - refused << " in bytes the update does not read (exit 0, same u)\n";
 }
 
-// Flips in the bytes that matter most: each of the first 100 (the SQLite header), and inside
-// the stored u of the last trial, found in the file as little-endian doubles.
-TEST_F(DamageBase, BitFlipInTheHeaderOrInAStoredUIsNeverADifferentU) {
-  for (std::size_t byte = 0; byte < 100; ++byte) {
+// Flips in the bytes that matter most: the first 100 (the SQLite header), 25 a shard, and
+// inside the stored u of the last trial, found in the file as little-endian doubles.
+TEST_P(Damage, BitFlipInTheHeaderOrInAStoredUIsNeverADifferentU) {
+  const auto shard = static_cast<std::size_t>(GetParam());
+  for (std::size_t byte = 25 * shard; byte < 25 * shard + 25; ++byte) {
     std::string damaged = *pristine_;
     damaged[byte] = static_cast<char>(damaged[byte] ^ 0x08);
     check(damaged, "header byte " + std::to_string(byte));
   }
   const auto u = read_csv(*dir_ / "u.csv", names, dense_n);  // u_3 of trial 2, as stored
-  std::string pattern(static_cast<std::size_t>(dense_n) * 8, '\0');
+  // The first 64 samples: they lie in the signal's own page, before its overflow pages.
+  std::string pattern(64 * 8, '\0');
   std::memcpy(pattern.data(), u[0].data(), pattern.size());  // little-endian host
   const std::size_t at = pristine_->find(pattern);
   ASSERT_NE(at, std::string::npos) << "the stored u of joint1 is not in the file";
-  for (std::size_t i : {std::size_t{0}, std::size_t{77}, pattern.size() - 1}) {
-    std::string damaged = *pristine_;
-    damaged[at + i] = static_cast<char>(damaged[at + i] ^ 0x01);
-    EXPECT_EQ(check(damaged, "stored u byte " + std::to_string(i)), 1);
-  }
+  const std::size_t i = std::vector<std::size_t>{0, 77, 300, pattern.size() - 1}.at(shard);
+  std::string damaged = *pristine_;
+  damaged[at + i] = static_cast<char>(damaged[at + i] ^ 0x01);
+  EXPECT_EQ(check(damaged, "stored u byte " + std::to_string(i)), 1);
 }
 
 // Truncated stores (SQLite reads the missing tail as zeros): by 1 to 1000 bytes.
