@@ -166,6 +166,24 @@ void configure(Database& db, bool read_only) {
   db.exec("PRAGMA mmap_size=4294967296");
 }
 
+// A hot journal (left by an update killed during its commit) is rolled back by the first opener
+// that can write; a read-only connection cannot, and SQLite then refuses to read. So before a
+// read-only open, when there is a journal and we may write the store and its directory, one
+// read-write connection reads the schema: SQLite rolls a hot journal back and leaves the journal
+// of a live transaction alone. Any error is left to the read-only open to report.
+void recover_hot_journal(const std::filesystem::path& path) {
+  std::error_code ec;
+  const auto journal = std::filesystem::path(path.string() + "-journal");
+  const auto dir = path.parent_path().empty() ? std::filesystem::path(".") : path.parent_path();
+  if (std::filesystem::file_size(journal, ec) == 0 || ec) return;
+  if (::access(path.c_str(), W_OK) != 0 || ::access(dir.c_str(), W_OK) != 0) return;
+  try {
+    Database rw(path, Database::Mode::read_write);
+    rw.exec("SELECT count(*) FROM sqlite_master");
+  } catch (const Failure&) {
+  }
+}
+
 std::filesystem::path checked_existing(const std::filesystem::path& path, Store::Access access) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec))
@@ -177,6 +195,7 @@ std::filesystem::path checked_existing(const std::filesystem::path& path, Store:
     if (::access(path.c_str(), R_OK) != 0)
       throw InputError(path.string() + ": cannot open the store for reading (" +
                        std::strerror(errno) + ")");
+    recover_hot_journal(path);
   } else if (::access(path.c_str(), R_OK | W_OK) != 0) {
     throw InputError(path.string() + ": cannot open the store for reading and writing (" +
                      std::strerror(errno) + ")");
