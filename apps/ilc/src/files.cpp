@@ -27,20 +27,23 @@ std::filesystem::path parent_or_dot(const std::filesystem::path& path) {
 
 namespace {
 
-[[noreturn]] void too_large(const std::filesystem::path& path, std::size_t max_bytes, const std::string& what) {
-  throw InputError(escaped(path.string()) + ": larger than " + std::to_string(max_bytes) + " bytes, expected " + what);
+[[noreturn]] void too_large(const std::filesystem::path& path, std::size_t max_bytes,
+                            const std::string& what) {
+  throw InputError(escaped(path.string()) + ": larger than " + std::to_string(max_bytes) +
+                   " bytes, expected " + what);
 }
 
 // Reads fd to its end or to max_bytes + 1 bytes, whichever comes first. A device or FIFO that
 // sends a NUL byte is refused at once (no text file holds one): `/dev/zero` fails in
 // microseconds instead of filling the bound.
-std::string read_bounded(int fd, const std::filesystem::path& path, std::size_t max_bytes, const std::string& what,
-                         bool regular, std::size_t size_hint) {
+std::string read_bounded(int fd, const std::filesystem::path& path, std::size_t max_bytes,
+                         const std::string& what, bool regular, std::size_t size_hint) {
   std::string data;
   if (regular) data.reserve(std::min(size_hint, max_bytes));
   char buf[1 << 16];
   for (;;) {
-    const std::size_t want = std::min(sizeof buf, max_bytes + 1 - std::min(data.size(), max_bytes + 1));
+    const std::size_t want =
+        std::min(sizeof buf, max_bytes + 1 - std::min(data.size(), max_bytes + 1));
     if (want == 0) too_large(path, max_bytes, what);
     ssize_t got = ::read(fd, buf, want);
     if (got < 0) {
@@ -50,9 +53,11 @@ std::string read_bounded(int fd, const std::filesystem::path& path, std::size_t 
     if (got == 0) break;
     if (!regular) {
       if (const void* nul = std::memchr(buf, '\0', static_cast<std::size_t>(got)))
-        throw InputError(escaped(path.string()) + ": byte " +
-                         std::to_string(data.size() + static_cast<std::size_t>(static_cast<const char*>(nul) - buf) + 1) +
-                         " is a NUL, expected " + what);
+        throw InputError(
+            escaped(path.string()) + ": byte " +
+            std::to_string(data.size() +
+                           static_cast<std::size_t>(static_cast<const char*>(nul) - buf) + 1) +
+            " is a NUL, expected " + what);
     }
     data.append(buf, static_cast<std::size_t>(got));
   }
@@ -80,10 +85,18 @@ std::string escaped(std::string_view s) {
   for (char ch : s) {
     const auto c = static_cast<unsigned char>(ch);
     switch (c) {
-      case '\t': out += "\\t"; break;
-      case '\r': out += "\\r"; break;
-      case '\n': out += "\\n"; break;
-      case '\\': out += "\\\\"; break;
+      case '\t':
+        out += "\\t";
+        break;
+      case '\r':
+        out += "\\r";
+        break;
+      case '\n':
+        out += "\\n";
+        break;
+      case '\\':
+        out += "\\\\";
+        break;
       default:
         if (c < 0x20 || c == 0x7f) {
           out += "\\x";
@@ -97,7 +110,8 @@ std::string escaped(std::string_view s) {
   return out;
 }
 
-std::string read_file(const std::filesystem::path& path, std::size_t max_bytes, const std::string& what) {
+std::string read_file(const std::filesystem::path& path, std::size_t max_bytes,
+                      const std::string& what) {
   struct stat st {};
   int fd = open_for_reading(path, st);
   const bool regular = S_ISREG(st.st_mode);
@@ -106,7 +120,8 @@ std::string read_file(const std::filesystem::path& path, std::size_t max_bytes, 
     too_large(path, max_bytes, what);
   }
   try {
-    std::string data = read_bounded(fd, path, max_bytes, what, regular, static_cast<std::size_t>(st.st_size));
+    std::string data =
+        read_bounded(fd, path, max_bytes, what, regular, static_cast<std::size_t>(st.st_size));
     ::close(fd);
     return data;
   } catch (...) {
@@ -115,7 +130,8 @@ std::string read_file(const std::filesystem::path& path, std::size_t max_bytes, 
   }
 }
 
-MappedFile::MappedFile(const std::filesystem::path& path, std::size_t max_bytes, const std::string& what) {
+MappedFile::MappedFile(const std::filesystem::path& path, std::size_t max_bytes,
+                       const std::string& what) {
   struct stat st {};
   int fd = open_for_reading(path, st);
   const bool regular = S_ISREG(st.st_mode);
@@ -125,7 +141,8 @@ MappedFile::MappedFile(const std::filesystem::path& path, std::size_t max_bytes,
   }
   // Only a regular file of known size is mapped: a device or FIFO has no size to bound a map.
   if (regular && st.st_size >= (1 << 20)) {
-    void* p = ::mmap(nullptr, static_cast<std::size_t>(st.st_size), PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
+    void* p = ::mmap(nullptr, static_cast<std::size_t>(st.st_size), PROT_READ,
+                     MAP_PRIVATE | MAP_POPULATE, fd, 0);
     if (p != MAP_FAILED) {
       data_ = static_cast<const char*>(p);
       size_ = static_cast<std::size_t>(st.st_size);
@@ -134,7 +151,8 @@ MappedFile::MappedFile(const std::filesystem::path& path, std::size_t max_bytes,
   }
   if (!data_) {
     try {
-      copy_ = read_bounded(fd, path, max_bytes, what, regular, static_cast<std::size_t>(st.st_size));
+      copy_ =
+          read_bounded(fd, path, max_bytes, what, regular, static_cast<std::size_t>(st.st_size));
     } catch (...) {
       ::close(fd);
       throw;

@@ -35,7 +35,9 @@ class MappedFile {
   ~MappedFile();
   MappedFile(const MappedFile&) = delete;
   MappedFile& operator=(const MappedFile&) = delete;
-  std::string_view text() const { return data_ ? std::string_view(data_, size_) : std::string_view(copy_); }
+  std::string_view text() const {
+    return data_ ? std::string_view(data_, size_) : std::string_view(copy_);
+  }
 
  private:
   const char* data_ = nullptr;
