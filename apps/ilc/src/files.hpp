@@ -17,7 +17,7 @@ inline constexpr std::size_t default_max_file_bytes = std::size_t{64} << 20;
 /// in that message ("a job file").
 std::string read_file(const std::filesystem::path& path,
                       std::size_t max_bytes = default_max_file_bytes,
-                      const std::string& what = "a smaller file");
+                      const std::string& what = "a text file of at most 64 MiB");
 
 /// s fit for a one-line message: printable ASCII and UTF-8 kept, control bytes, NUL, DEL and
 /// backslashes written as \xNN (\t, \r, \n, \\ for the common ones).
@@ -31,7 +31,7 @@ class MappedFile {
  public:
   explicit MappedFile(const std::filesystem::path& path,
                       std::size_t max_bytes = default_max_file_bytes,
-                      const std::string& what = "a smaller file");
+                      const std::string& what = "a text file of at most 64 MiB");
   ~MappedFile();
   MappedFile(const MappedFile&) = delete;
   MappedFile& operator=(const MappedFile&) = delete;
