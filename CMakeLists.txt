@@ -11,16 +11,21 @@ option(ILC_BUILD_BENCHMARKS "Build the Google Benchmark targets" ${ILC_TOP_LEVEL
 option(ILC_BUILD_EXAMPLES "Build the examples" ${ILC_TOP_LEVEL})
 option(ILC_BUILD_APP "Build the ilc command-line tool" ${ILC_TOP_LEVEL})
 option(ILC_BUILD_ROBOT "Build the MuJoCo robot experiment" ${ILC_TOP_LEVEL})
+option(ILC_INSTALL "Install the library, its headers and its CMake package (and the tool)" ${ILC_TOP_LEVEL})
 option(ILC_WERROR "Treat warnings as errors" OFF)
 option(ILC_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
-if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+# Release by default, but only when ilc is the project being built: a parent project's choice
+# (or its absence) is left alone.
+if(ILC_TOP_LEVEL AND NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
+# Before any install destination is expanded (the export below uses CMAKE_INSTALL_INCLUDEDIR).
+include(GNUInstallDirs)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(Threads REQUIRED)
 
@@ -41,7 +46,9 @@ add_library(ilc::ilc ALIAS ilc)
 target_include_directories(ilc PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(ilc PUBLIC Eigen3::Eigen Threads::Threads PRIVATE $<BUILD_INTERFACE:ilc_warnings>)
+# The library starts no thread of its own in its headers: Threads is a private dependency (a
+# static libilc still carries it to the consumer's link line, hence find_dependency below).
+target_link_libraries(ilc PUBLIC Eigen3::Eigen PRIVATE Threads::Threads $<BUILD_INTERFACE:ilc_warnings>)
 target_compile_features(ilc PUBLIC cxx_std_20)
 set_target_properties(ilc PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
@@ -49,6 +56,13 @@ if(ILC_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
+  # The installed package used from the outside: a fresh library-only configure of a copy of
+  # this tree, installed to a prefix, and a find_package(ilc) consumer built and run against it.
+  add_test(NAME ilc_find_package
+    COMMAND ${CMAKE_COMMAND} -D SOURCE_DIR=${PROJECT_SOURCE_DIR}
+            -D WORK_DIR=${PROJECT_BINARY_DIR}/find-package-test
+            -P ${PROJECT_SOURCE_DIR}/cmake/test/find-package/run.cmake)
+  set_tests_properties(ilc_find_package PROPERTIES LABELS install TIMEOUT 600)
 endif()
 if(ILC_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
@@ -64,18 +78,20 @@ if(ILC_BUILD_APP AND EXISTS ${PROJECT_SOURCE_DIR}/apps/ilc/CMakeLists.txt)
   add_subdirectory(apps/ilc)
 endif()
 
-# Install and export so that find_package(ilc) works.
-include(GNUInstallDirs)
-include(CMakePackageConfigHelpers)
-install(TARGETS ilc EXPORT ilcTargets
-  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
-  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(DIRECTORY include/ilc DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(EXPORT ilcTargets NAMESPACE ilc:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/ilc)
-file(WRITE ${PROJECT_BINARY_DIR}/ilcConfig.cmake.in
-  "@PACKAGE_INIT@\ninclude(CMakeFindDependencyMacro)\nfind_dependency(Eigen3 3.4 NO_MODULE)\nfind_dependency(Threads)\ninclude(\"\${CMAKE_CURRENT_LIST_DIR}/ilcTargets.cmake\")\n")
-configure_package_config_file(${PROJECT_BINARY_DIR}/ilcConfig.cmake.in
-  ${PROJECT_BINARY_DIR}/ilcConfig.cmake INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/ilc)
-write_basic_package_version_file(${PROJECT_BINARY_DIR}/ilcConfigVersion.cmake COMPATIBILITY SameMinorVersion)
-install(FILES ${PROJECT_BINARY_DIR}/ilcConfig.cmake ${PROJECT_BINARY_DIR}/ilcConfigVersion.cmake
-  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/ilc)
+# Install and export so that find_package(ilc) works (tests/find-package checks it from a fresh
+# configure).
+if(ILC_INSTALL)
+  include(CMakePackageConfigHelpers)
+  install(TARGETS ilc EXPORT ilcTargets
+    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+    LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(DIRECTORY include/ilc DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  install(EXPORT ilcTargets NAMESPACE ilc:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/ilc)
+  file(WRITE ${PROJECT_BINARY_DIR}/ilcConfig.cmake.in
+    "@PACKAGE_INIT@\ninclude(CMakeFindDependencyMacro)\nfind_dependency(Eigen3 3.4 NO_MODULE)\nfind_dependency(Threads)\ninclude(\"\${CMAKE_CURRENT_LIST_DIR}/ilcTargets.cmake\")\n")
+  configure_package_config_file(${PROJECT_BINARY_DIR}/ilcConfig.cmake.in
+    ${PROJECT_BINARY_DIR}/ilcConfig.cmake INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/ilc)
+  write_basic_package_version_file(${PROJECT_BINARY_DIR}/ilcConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+  install(FILES ${PROJECT_BINARY_DIR}/ilcConfig.cmake ${PROJECT_BINARY_DIR}/ilcConfigVersion.cmake
+    DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/ilc)
+endif()

@@ -1,24 +1,42 @@
-# The ilc command-line tool: job file, signal files, the SQLite store and the commands.
+# The ilc command-line tool: job file, signal files, the SQLite store and the commands. It runs
+# next to a machine controller and links no MuJoCo: `ilc experiment` runs the separate
+# `ilc-experiment` executable of robot/ (commands.cpp, exec_experiment).
 find_package(CLI11 CONFIG REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(SQLite3 REQUIRED)
 
-add_library(ilc_app STATIC
-  src/commands.cpp src/csv.cpp src/files.cpp src/job.cpp src/numbers.cpp src/sqlite.cpp src/store.cpp)
-target_include_directories(ilc_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(ilc_app PUBLIC ilc::ilc yaml-cpp SQLite::SQLite3 Threads::Threads PRIVATE ilc_warnings)
-target_compile_definitions(ilc_app PUBLIC ILC_APP_VERSION="${PROJECT_VERSION}")
-if(TARGET ilc_robot)
-  target_link_libraries(ilc_app PUBLIC ilc_robot)
-  target_compile_definitions(ilc_app PRIVATE ILC_HAVE_ROBOT)
-endif()
+# The sources without crash points, compiled once for both builds of the tool.
+add_library(ilc_app_objects OBJECT src/csv.cpp src/job.cpp src/numbers.cpp src/sqlite.cpp src/store.cpp)
+target_include_directories(ilc_app_objects PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(ilc_app_objects PUBLIC ilc::ilc yaml-cpp SQLite::SQLite3 Threads::Threads PRIVATE ilc_warnings)
+target_compile_definitions(ilc_app_objects PUBLIC ILC_APP_VERSION="${PROJECT_VERSION}")
+
+# Where `ilc experiment` looks in the build tree (only when the running ilc is the one built
+# here, i.e. its directory is this one).
+set(ILC_APP_SOURCES src/commands.cpp src/files.cpp)
+set(ILC_APP_DEFINITIONS ILC_TOOL_BUILD_DIR="${CMAKE_CURRENT_BINARY_DIR}"
+                        ILC_EXPERIMENT_BUILD_DIR="${PROJECT_BINARY_DIR}/robot")
+
+add_library(ilc_app STATIC ${ILC_APP_SOURCES} $<TARGET_OBJECTS:ilc_app_objects>)
+target_link_libraries(ilc_app PUBLIC ilc_app_objects PRIVATE ilc_warnings)
+target_compile_definitions(ilc_app PRIVATE ${ILC_APP_DEFINITIONS})
 
 add_executable(ilc_cli main.cpp)
 set_target_properties(ilc_cli PROPERTIES OUTPUT_NAME ilc)
 target_link_libraries(ilc_cli PRIVATE ilc_app CLI11::CLI11 ilc_warnings)
-include(GNUInstallDirs)
-install(TARGETS ilc_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+if(ILC_INSTALL)
+  install(TARGETS ilc_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endif()
 
 if(ILC_BUILD_TESTS)
+  # A test build of the tool with the ILC_FAULT crash points (files.hpp) compiled in; the
+  # Release `ilc` above has none.
+  add_library(ilc_app_faults STATIC ${ILC_APP_SOURCES} $<TARGET_OBJECTS:ilc_app_objects>)
+  target_link_libraries(ilc_app_faults PUBLIC ilc_app_objects PRIVATE ilc_warnings)
+  target_compile_definitions(ilc_app_faults PUBLIC ILC_FAULT_INJECTION PRIVATE ${ILC_APP_DEFINITIONS})
+  add_executable(ilc_cli_faults main.cpp)
+  set_target_properties(ilc_cli_faults PROPERTIES OUTPUT_NAME ilc-with-faults RUNTIME_OUTPUT_DIRECTORY
+                        ${CMAKE_CURRENT_BINARY_DIR}/faults)
+  target_link_libraries(ilc_cli_faults PRIVATE ilc_app_faults CLI11::CLI11 ilc_warnings)
   add_subdirectory(tests)
 endif()

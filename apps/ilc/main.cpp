@@ -1,15 +1,18 @@
 // ilc: iterative learning control between the trials of a real machine. A thin shell: the
 // commands live in src/commands.cpp, the mathematics in the ilc library.
-#include "commands.hpp"
-#include "errors.hpp"
+#include <unistd.h>
 
 #include <CLI/CLI.hpp>
-
 #include <cstdlib>
 #include <cstring>
 #include <iostream>
+#include <limits>
 #include <string>
-#include <unistd.h>
+#include <vector>
+
+#include "commands.hpp"
+#include "errors.hpp"
+#include "numbers.hpp"
 
 using namespace ilc::app;
 
@@ -27,83 +30,152 @@ void request_huge_pages(int argc, char** argv) {
   const char* preload = std::getenv("LD_PRELOAD");
   if (preload && (std::strstr(preload, "valgrind") || std::strstr(preload, "vgpreload"))) return;
   const char* old = std::getenv("GLIBC_TUNABLES");
-  std::string tunables = old && *old ? std::string(old) + ":glibc.malloc.hugetlb=1" : "glibc.malloc.hugetlb=1";
-  if (::setenv("GLIBC_TUNABLES", tunables.c_str(), 1) != 0 || ::setenv("ILC_HUGEPAGES_SET", "1", 1) != 0) return;
+  std::string tunables =
+      old && *old ? std::string(old) + ":glibc.malloc.hugetlb=1" : "glibc.malloc.hugetlb=1";
+  if (::setenv("GLIBC_TUNABLES", tunables.c_str(), 1) != 0 ||
+      ::setenv("ILC_HUGEPAGES_SET", "1", 1) != 0)
+    return;
   ::execv("/proc/self/exe", argv);  // returns only on failure: carry on without
   ::unsetenv("ILC_HUGEPAGES_SET");
-  if (old) ::setenv("GLIBC_TUNABLES", old, 1);
-  else ::unsetenv("GLIBC_TUNABLES");
+  if (old)
+    ::setenv("GLIBC_TUNABLES", old, 1);
+  else
+    ::unsetenv("GLIBC_TUNABLES");
+}
+
+/// Numbers on the command line are read as strictly as numbers in files: decimal only ("0x1",
+/// "1e3" for an integer, "+-1" are errors), in range.
+long integer_option(const std::string& text, const char* option, const char* expected) {
+  const auto v = parse_integer(text);
+  if (!v || *v < std::numeric_limits<long>::min() || *v > std::numeric_limits<long>::max())
+    throw InputError(std::string(option) + " '" + escape_for_message(text) +
+                     "': not a decimal integer in range, expected " + expected);
+  return static_cast<long>(*v);
+}
+
+double number_option(const std::string& text, const char* option, const char* expected) {
+  const auto v = parse_number(text);
+  if (!v)
+    throw InputError(std::string(option) + " '" + escape_for_message(text) +
+                     "': not a decimal number, expected " + expected);
+  return *v;
+}
+
+void print_error(const std::exception& e) {
+  std::cerr << error_prefix << escape_for_message(e.what()) << "\n";
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
+  // `ilc experiment ARGS...` is the separate ilc-experiment executable, run as git runs its
+  // subcommands; ilc itself links no MuJoCo.
+  if (argc >= 2 && std::strcmp(argv[1], "experiment") == 0) {
+    try {
+      return run_experiment(std::vector<std::string>(argv + 2, argv + argc), std::cerr);
+    } catch (const std::exception& e) {
+      print_error(e);
+      return exit_failure;
+    }
+  }
   request_huge_pages(argc, argv);
-  CLI::App app{"ilc: iterative learning control for repeated trials on a real machine (Norrlof 2002).\n"
-               "Between two trials, `ilc update` reads the measured output of the trial just run and writes\n"
-               "the input for the next one; the learning state and the history live in one SQLite store."};
+  CLI::App app{
+      "ilc: iterative learning control for repeated trials on a real machine (Norrlof 2002).\n"
+      "Between two trials, `ilc update` reads the measured output of the trial just run and "
+      "writes\n"
+      "the input for the next one; the learning state and the history live in one SQLite store."};
   app.require_subcommand(1);
   app.set_version_flag("--version", "ilc " ILC_APP_VERSION);
-  app.footer("Exit status: 0 success, 2 bad input (a file, a job key, an option), 1 any other failure.\n"
-             "See docs/cli.md and docs/job-file.md.");
+  app.footer(
+      "Exit status: 0 success, 2 bad input (a file, a job key, an option), 1 any other failure.\n"
+      "See docs/cli.md and docs/job-file.md.");
 
   InitOptions init;
   auto* c_init = app.add_subcommand("init", "Validate a job file, create the store and write u0");
-  c_init->add_option("job", init.job, "The job file (YAML, docs/job-file.md)")->required()->type_name("JOB.yaml");
-  c_init->add_option("--store", init.store, "The store to create (SQLite file)")->required()->type_name("STORE.db");
-  c_init->add_option("--out", init.out, "Where to write u0 (CSV, one column per axis)")->required()->type_name("FILE.csv");
+  c_init->add_option("job", init.job, "The job file (YAML, docs/job-file.md)")
+      ->required()
+      ->type_name("JOB.yaml");
+  c_init->add_option("--store", init.store, "The store to create (SQLite file)")
+      ->required()
+      ->type_name("STORE.db");
+  c_init->add_option("--out", init.out, "Where to write u0 (CSV, one column per axis)")
+      ->required()
+      ->type_name("FILE.csv");
 
   UpdateOptions update;
-  auto* c_update = app.add_subcommand(
-      "update", "Record the trial just run and write the input for the next one (all axes in one transaction)");
+  auto* c_update = app.add_subcommand("update",
+                                      "Record the trial just run and write the input for the next "
+                                      "one (all axes in one transaction)");
   c_update->add_option("--store", update.store, "The store")->required()->type_name("STORE.db");
-  c_update->add_option("--measured", update.measured, "The measured output y_k of the trial (CSV)")->required()->type_name("FILE.csv");
-  c_update->add_option("--out", update.out, "Where to write u_{k+1} (CSV, written atomically)")->required()->type_name("FILE.csv");
-  c_update->add_option("--applied", update.applied,
-                       "The input actually applied in the trial (CSV); default: the one ilc wrote last")
+  c_update->add_option("--measured", update.measured, "The measured output y_k of the trial (CSV)")
+      ->required()
       ->type_name("FILE.csv");
-  c_update->add_flag("--force", update.force,
-                     "Record the data as a new trial even when they equal the last recorded trial's");
-  c_update->add_flag("--strict", update.strict, "Refuse (exit 1, nothing recorded) instead of clipping at u_max/du_max");
+  c_update->add_option("--out", update.out, "Where to write u_{k+1} (CSV, written atomically)")
+      ->required()
+      ->type_name("FILE.csv");
+  c_update
+      ->add_option("--applied", update.applied,
+                   "The input actually applied in the trial (CSV); default: the one ilc wrote last")
+      ->type_name("FILE.csv");
+  c_update->add_flag(
+      "--force", update.force,
+      "Record the data as a new trial even when they equal the last recorded trial's");
+  c_update->add_flag("--strict", update.strict,
+                     "Refuse (exit 1, nothing recorded) instead of clipping at u_max/du_max");
 
   HistoryOptions history;
-  auto* c_history = app.add_subcommand("history", "One row per trial and axis: iteration, axis, kappa, p, r_delta, norms");
+  auto* c_history = app.add_subcommand(
+      "history", "One row per trial and axis: iteration, axis, kappa, p, r_delta, norms");
   c_history->add_option("--store", history.store, "The store")->required()->type_name("STORE.db");
   c_history->add_flag("--json", history.json,
-                      "A JSON list of {iteration, axis, kappa, p, r_delta, norm_inf, norm_2} for the active trials");
+                      "A JSON list of {iteration, axis, kappa, p, r_delta, norm_inf, norm_2} for "
+                      "the active trials");
 
   ExportOptions exp;
-  auto* c_export = app.add_subcommand("export", "Write the signals of one trial as CSV files into a directory");
+  auto* c_export =
+      app.add_subcommand("export", "Write the signals of one trial as CSV files into a directory");
   c_export->add_option("--store", exp.store, "The store")->required()->type_name("STORE.db");
-  c_export->add_option("--iteration", exp.iteration, "The trial k (from 0)")->required()->type_name("K");
-  c_export->add_option("--out", exp.dir, "The directory (created if missing)")->required()->type_name("DIR");
+  std::string export_iteration;
+  c_export->add_option("--iteration", export_iteration, "The trial k (from 0)")
+      ->required()
+      ->type_name("K");
+  c_export->add_option("--out", exp.dir, "The directory (created if missing)")
+      ->required()
+      ->type_name("DIR");
 
   RollbackOptions rollback;
-  auto* c_rollback = app.add_subcommand(
-      "rollback", "Continue learning from the state after trial K; later trials stay in the history, abandoned");
+  auto* c_rollback = app.add_subcommand("rollback",
+                                        "Continue learning from the state after trial K; later "
+                                        "trials stay in the history, abandoned");
   c_rollback->add_option("--store", rollback.store, "The store")->required()->type_name("STORE.db");
-  c_rollback->add_option("--to", rollback.to, "The trial K to continue from (-1: start again from u0)")->required()->type_name("K");
-  c_rollback->add_option("--out", rollback.out, "Also write u_{K+1}, the input for the next trial (CSV)")->type_name("FILE.csv");
+  std::string rollback_to;
+  c_rollback
+      ->add_option("--to", rollback_to, "The trial K to continue from (-1: start again from u0)")
+      ->required()
+      ->type_name("K");
+  c_rollback
+      ->add_option("--out", rollback.out, "Also write u_{K+1}, the input for the next trial (CSV)")
+      ->type_name("FILE.csv");
 
   DesignOptions design;
-  double r_delta_d = 0.0, kappa_inf = 0.0;
-  auto* c_design = app.add_subcommand("design", "Steady state of the Kalman gain recursion (Section III, eq. 17)");
-  c_design->add_option("--r-n", design.r_n, "Variance of the measurement noise r_n")->required();
-  auto* o_rdd = c_design->add_option("--r-delta-d", r_delta_d, "Variance r_Delta_d: prints p_inf and kappa_inf");
-  auto* o_kinf = c_design->add_option("--kappa-inf", kappa_inf, "Desired kappa_inf in (0, 1): prints the r_delta_d giving it");
+  std::string r_n, r_delta_d, kappa_inf;
+  auto* c_design = app.add_subcommand(
+      "design", "Steady state of the Kalman gain recursion (Section III, eq. 17)");
+  c_design->add_option("--r-n", r_n, "Variance of the measurement noise r_n")->required();
+  auto* o_rdd = c_design->add_option("--r-delta-d", r_delta_d,
+                                     "Variance r_Delta_d: prints p_inf and kappa_inf");
+  auto* o_kinf = c_design->add_option(
+      "--kappa-inf", kappa_inf, "Desired kappa_inf in (0, 1): prints the r_delta_d giving it");
   o_rdd->excludes(o_kinf);
   c_design->add_flag("--json", design.json, "Print a JSON object");
 
-  ExperimentCommandOptions experiment;
-  CLI::App* c_experiment = nullptr;
-  if (have_experiment()) {
-    c_experiment = app.add_subcommand("experiment", "Run the simulated ABB IRB1400 experiment (MuJoCo) and write its report");
-    c_experiment->add_option("--out", experiment.out_dir, "Output directory")->capture_default_str();
-    c_experiment->add_option("--robot", experiment.robot_model, "Robot model (MJCF XML); default: the embedded model");
-    c_experiment->add_option("--iterations", experiment.iterations, "Number of trials")->capture_default_str();
-    c_experiment->add_option("--seed", experiment.seed, "Random seed")->capture_default_str();
-    c_experiment->add_flag("--paper-models", experiment.paper_models, "Use the paper's identified models");
-  }
+  // Listed for --help; main runs ilc-experiment before parsing (run_experiment).
+  app.add_subcommand("experiment",
+                     "Run the simulated ABB IRB1400 experiment (MuJoCo) and write its report: runs "
+                     "the separate "
+                     "ilc-experiment executable with the same arguments")
+      ->allow_extras()
+      ->prefix_command();
 
   try {
     app.parse(argc, argv);
@@ -115,7 +187,7 @@ int main(int argc, char** argv) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
     // One line, like every other bad input.
-    std::cerr << "ilc: error: " << e.what() << " (see ilc --help)\n";
+    std::cerr << error_prefix << escape_for_message(e.what()) << " (see ilc --help)\n";
     return exit_bad_input;
   }
 
@@ -123,23 +195,27 @@ int main(int argc, char** argv) {
     if (c_init->parsed()) return run_init(init, std::cout, std::cerr);
     if (c_update->parsed()) return run_update(update, std::cout, std::cerr);
     if (c_history->parsed()) return run_history(history, std::cout, std::cerr);
-    if (c_export->parsed()) return run_export(exp, std::cout, std::cerr);
-    if (c_rollback->parsed()) return run_rollback(rollback, std::cout, std::cerr);
+    if (c_export->parsed()) {
+      exp.iteration = integer_option(export_iteration, "--iteration", "a recorded trial k >= 0");
+      return run_export(exp, std::cout, std::cerr);
+    }
+    if (c_rollback->parsed()) {
+      rollback.to = integer_option(rollback_to, "--to", "-1 (back to u0) or a recorded trial");
+      return run_rollback(rollback, std::cout, std::cerr);
+    }
     if (c_design->parsed()) {
-      if (o_rdd->count() == 0 && o_kinf->count() == 0) {
-        std::cerr << "ilc design: expected --r-delta-d Y (prints p_inf, kappa_inf) or --kappa-inf K (prints r_delta_d)\n";
-        return exit_bad_input;
-      }
-      if (o_rdd->count()) design.r_delta_d = r_delta_d;
-      if (o_kinf->count()) design.kappa_inf = kappa_inf;
+      design.r_n = number_option(r_n, "--r-n", "a variance > 0");
+      if (o_rdd->count())
+        design.r_delta_d = number_option(r_delta_d, "--r-delta-d", "a variance >= 0");
+      if (o_kinf->count())
+        design.kappa_inf = number_option(kappa_inf, "--kappa-inf", "a gain in [0, 1)");
       return run_design(design, std::cout, std::cerr);
     }
-    if (c_experiment && c_experiment->parsed()) return run_experiment(experiment, std::cout, std::cerr);
   } catch (const InputError& e) {
-    std::cerr << "ilc: error: " << e.what() << "\n";
+    print_error(e);
     return exit_bad_input;
   } catch (const std::exception& e) {
-    std::cerr << "ilc: error: " << e.what() << "\n";
+    print_error(e);
     return exit_failure;
   }
   return exit_failure;

@@ -1,18 +1,6 @@
 #include "commands.hpp"
 
-#include "csv.hpp"
-#include "errors.hpp"
-#include "files.hpp"
-#include "job.hpp"
-#include "numbers.hpp"
-#include "store.hpp"
-
-#include <ilc/design.hpp>
-#include <ilc/types.hpp>
-
-#ifdef ILC_HAVE_ROBOT
-#include <ilc/robot/experiment.hpp>
-#endif
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
@@ -20,16 +8,24 @@
 #include <cstdlib>
 #include <cstring>
 #include <exception>
-#include <mutex>
+#include <ilc/design.hpp>
+#include <ilc/types.hpp>
 #include <ostream>
 #include <sstream>
 #include <thread>
-#include <unistd.h>
+
+#include "csv.hpp"
+#include "errors.hpp"
+#include "files.hpp"
+#include "job.hpp"
+#include "numbers.hpp"
+#include "store.hpp"
 
 namespace ilc::app {
 namespace {
 
 using Eigen::VectorXd;
+namespace fs = std::filesystem;
 
 /// The job as kept in the store (validated again: the store holds the verbatim text).
 struct OpenedJob {
@@ -45,18 +41,37 @@ OpenedJob open_job(Store& store) {
   return j;
 }
 
-/// An output file must be creatable: checked before the store is touched, so that a typo in
-/// --out never leaves a recorded trial without its output.
-void require_writable_output(const std::filesystem::path& out, const char* option) {
-  const auto dir = out.parent_path().empty() ? std::filesystem::path(".") : out.parent_path();
+/// The store file must be creatable (init's --store): checked before anything is written.
+void require_creatable(const fs::path& path, const char* option) {
+  const auto dir = path.parent_path().empty() ? fs::path(".") : path.parent_path();
   std::error_code ec;
-  if (!std::filesystem::is_directory(dir, ec))
-    throw InputError(std::string(option) + " " + out.string() + ": directory " + dir.string() +
+  if (path.empty()) throw InputError(std::string(option) + " '': empty path, expected a file name");
+  if (!fs::is_directory(dir, ec))
+    throw InputError(std::string(option) + " " + path.string() + ": directory " + dir.string() +
                      " does not exist, expected an existing directory");
-  if (std::filesystem::is_directory(out, ec))
-    throw InputError(std::string(option) + " " + out.string() + ": is a directory, expected a file name");
+  if (fs::is_directory(path, ec))
+    throw InputError(std::string(option) + " " + path.string() +
+                     ": is a directory, expected a file name");
   if (::access(dir.c_str(), W_OK) != 0)
-    throw InputError(std::string(option) + " " + out.string() + ": directory " + dir.string() + " is not writable");
+    throw InputError(std::string(option) + " " + path.string() + ": directory " + dir.string() +
+                     " is not writable");
+}
+
+/// The reference files a job names, resolved against the job file's directory.
+std::vector<ProtectedFile> job_references(const Job& job, const fs::path& job_file) {
+  std::vector<ProtectedFile> refs;
+  for (const auto& ax : job.axes) {
+    if (!ax.reference) continue;
+    fs::path ref = *ax.reference;
+    if (ref.is_relative()) ref = job_file.parent_path() / ref;
+    refs.push_back({ref, "the reference file of axis " + ax.name});
+  }
+  return refs;
+}
+
+/// The files that --out of a command that changes `store` never replaces.
+std::vector<ProtectedFile> store_files(const fs::path& store, const StoreLock& lock) {
+  return {{store, "the store"}, {lock.path(), "the store's lock file"}};
 }
 
 std::optional<double> time_step(const Job& job) {
@@ -64,7 +79,8 @@ std::optional<double> time_step(const Job& job) {
 }
 
 /// Runs f(a) for every axis on its own thread; rethrows the first axis's exception (in axis
-/// order, so that messages are deterministic).
+/// order, so that messages are deterministic). The one thread helper of the tool: f must not
+/// write to a shared stream (collect per-axis text and print it after the join).
 template <class F>
 void for_each_axis_parallel(std::size_t axes, F&& f) {
   std::vector<std::exception_ptr> errors(axes);
@@ -93,7 +109,8 @@ void for_each_axis_parallel(std::size_t axes, F&& f) {
 
 bool bitwise_equal(const VectorXd& a, const VectorXd& b) {
   return a.size() == b.size() &&
-         (a.size() == 0 || std::memcmp(a.data(), b.data(), static_cast<std::size_t>(a.size()) * sizeof(double)) == 0);
+         (a.size() == 0 || std::memcmp(a.data(), b.data(),
+                                       static_cast<std::size_t>(a.size()) * sizeof(double)) == 0);
 }
 
 std::string opt(const std::optional<double>& v) { return v ? format_number(*v) : std::string("-"); }
@@ -106,7 +123,8 @@ class PhaseTimer {
   void operator()(const char* phase) {
     if (!on_) return;
     const auto now = std::chrono::steady_clock::now();
-    err_ << "ilc: timing: " << phase << " " << std::chrono::duration<double>(now - last_).count() << " s\n";
+    err_ << "ilc: timing: " << phase << " " << std::chrono::duration<double>(now - last_).count()
+         << " s\n";
     last_ = now;
   }
 
@@ -126,27 +144,206 @@ auto library_call(const std::string& context, F&& f) {
   }
 }
 
+/// The first sample of v that is not finite, or -1.
+Eigen::Index first_non_finite(const VectorXd& v) {
+  for (Eigen::Index t = 0; t < v.size(); ++t)
+    if (!std::isfinite(v[t])) return t;
+  return -1;
+}
+
+// ---- update: read inputs / learn one axis / persist / print ------------------------------
+
+/// Everything `update` reads from files, checked before the store is touched.
+struct UpdateInputs {
+  OutputFile out;
+  std::vector<VectorXd> measured;  ///< y_k per axis, raw as in --measured (not z = y - r)
+  std::vector<VectorXd> applied;   ///< --applied per axis; empty when not given
+  std::uint64_t hash = 0;          ///< of `measured`, for duplicate detection
+};
+
+UpdateInputs read_update_inputs(const UpdateOptions& o, const Job& job, const Store& store,
+                                const StoreLock& lock) {
+  std::vector<ProtectedFile> protect = store_files(store.path(), lock);
+  protect.push_back({o.measured, "the measured file (--measured)"});
+  if (o.applied) protect.push_back({*o.applied, "the applied-input file (--applied)"});
+  for (auto& r : job_references(job, job.source)) protect.push_back(std::move(r));
+  UpdateInputs in{check_output(o.out, "--out", protect), {}, {}, 0};
+  const auto names = job.axis_names();
+  in.measured = read_signals(o.measured, names, job.samples);
+  if (o.applied) in.applied = read_signals(*o.applied, names, job.samples);
+  in.hash = hash_signals(in.measured);
+  return in;
+}
+
+/// A submission whose measured data equal those of a recorded trial.
+struct Duplicate {
+  TrialInfo trial;
+  std::vector<AxisRecord> records;  ///< with signals
+};
+
+/// The one place that decides whether the measured data were recorded already. Today it
+/// compares with the last active trial (hash, then bit for bit); Store::find_measured (any
+/// earlier trial) replaces the body of this function.
+std::optional<Duplicate> find_duplicate(Store& store, const std::optional<TrialInfo>& last,
+                                        const UpdateInputs& in, std::size_t axes) {
+  if (!last || last->measured_hash != in.hash) return std::nullopt;
+  auto prev = store.load(last->trial, static_cast<int>(axes), true);
+  for (std::size_t a = 0; a < axes; ++a)
+    if (!bitwise_equal(prev[a].measured, in.measured[a])) return std::nullopt;
+  return Duplicate{*last, std::move(prev)};
+}
+
+/// What learning one axis from one trial produced.
+struct AxisOutcome {
+  AxisRecord record;
+  std::string clip_note;  ///< empty unless u_{k+1} was clipped
+  std::string timing;     ///< ILC_TIMING line, printed after the join
+};
+
+/// Learns one axis from trial k: z = y - r, the applied-input decision, the step, the input
+/// limits, the divergence watchdog, and the check that u_{k+1} and the next state are finite.
+/// Pure: reads and writes no file and no stream. `previous` is the record of trial k-1 (null
+/// for trial 0); `applied` the user's --applied column (null: the input ilc wrote last). This
+/// body is what the library's ilc::AxisLearner takes over.
+AxisOutcome learn_axis(const Job& job, const AxisSpec& ax, const AxisRecord* previous,
+                       VectorXd measured, const VectorXd* applied, const VectorXd& reference,
+                       const std::string& measured_name, const std::string& applied_name,
+                       bool timing) {
+  const Eigen::Index n = job.samples;
+  const auto t0 = std::chrono::steady_clock::now();
+  auto alg = make_algorithm(job, ax);
+  const auto t1 = std::chrono::steady_clock::now();
+  ilc::LearningState state = previous ? previous->next : alg->initial_state();
+  library_call(job.source + ": axis " + ax.name, [&] {
+    alg->validate(state);
+    return 0;
+  });
+  AxisOutcome result;
+  AxisRecord& r = result.record;
+  r.measured = std::move(measured);
+  r.applied = applied ? *applied : previous ? previous->output : state.u;
+  // The library's step takes the error z_k = y_k - r; --measured holds the raw output y_k.
+  const VectorXd z = reference.size() ? VectorXd(r.measured - reference) : r.measured;
+  const VectorXd* applied_ptr = bitwise_equal(r.applied, state.u) ? nullptr : &r.applied;
+  const std::string context = (applied && applied_ptr ? applied_name + " / " : std::string()) +
+                              measured_name + ": axis " + ax.name;
+  r.report = library_call(context, [&] { return alg->step(state, z, applied_ptr); });
+  if (timing) {
+    const auto t2 = std::chrono::steady_clock::now();
+    std::ostringstream s;
+    s << "ilc: timing:   axis " << ax.name << ": design "
+      << std::chrono::duration<double>(t1 - t0).count() << " s, step "
+      << std::chrono::duration<double>(t2 - t1).count() << " s\n";
+    result.timing = s.str();
+  }
+
+  // Nothing non-finite is ever recorded or sent to a machine.
+  auto not_finite = [&](const std::string& what, const std::string& value) {
+    Eigen::Index at = 0;
+    const double largest = r.measured.size() ? r.measured.cwiseAbs().maxCoeff(&at) : 0.0;
+    throw Failure("axis " + ax.name + ": the learning step gave a non-finite " + what + " (" +
+                  value + "): the measured data (largest |y| " + format_number(largest) +
+                  " at sample " + std::to_string(at) + " of " + measured_name +
+                  ") or the model make the step overflow; nothing recorded, the output " +
+                  "file is unchanged");
+  };
+  auto check_vector = [&](const VectorXd& v, const std::string& what) {
+    const Eigen::Index t = first_non_finite(v);
+    if (t >= 0) not_finite(what + " at sample " + std::to_string(t), format_number(v[t]));
+  };
+  auto check_value = [&](const std::optional<double>& v, const std::string& what) {
+    if (v && !std::isfinite(*v)) not_finite(what, format_number(*v));
+  };
+  check_value(r.report.kappa, "kappa_k");
+  check_value(r.report.p, "p_k");
+  check_value(r.report.r_delta, "r_delta_k");
+  check_value(r.report.norm_inf, "|z|_inf");
+  check_value(r.report.norm_2, "|z|_2");
+  check_vector(state.u, "u_" + std::to_string(r.report.iteration + 1));
+  check_vector(state.z_hat, "z_hat_" + std::to_string(r.report.iteration + 1));
+  check_value(state.p, "p_" + std::to_string(r.report.iteration + 1));
+  if (state.P.size() && !state.P.allFinite()) not_finite("covariance P", "not all entries finite");
+
+  // Safety limits: the change from the applied input first, then the bound on |u|.
+  r.output = state.u;
+  Eigen::Index n_du = 0, n_u = 0;
+  if (ax.du_max) {
+    for (Eigen::Index t = 0; t < n; ++t) {
+      double lo = r.applied[t] - *ax.du_max, hi = r.applied[t] + *ax.du_max;
+      double v = std::clamp(r.output[t], lo, hi);
+      if (v != r.output[t]) ++n_du, r.output[t] = v;
+    }
+  }
+  if (ax.u_max) {
+    for (Eigen::Index t = 0; t < n; ++t) {
+      double v = std::clamp(r.output[t], -*ax.u_max, *ax.u_max);
+      if (v != r.output[t]) ++n_u, r.output[t] = v;
+    }
+  }
+  r.clipped = n_du + n_u > 0;
+  if (r.clipped) {
+    std::ostringstream s;
+    s << "axis " << ax.name << ": u_" << r.report.iteration + 1;
+    if (n_du)
+      s << " changes by more than du_max " << format_number(*ax.du_max) << " at " << n_du
+        << " samples";
+    if (n_du && n_u) s << " and";
+    if (n_u) s << " exceeds u_max " << format_number(*ax.u_max) << " at " << n_u << " samples";
+    s << " (largest |u| " << format_number(state.u.cwiseAbs().maxCoeff()) << ", largest change "
+      << format_number((state.u - r.applied).cwiseAbs().maxCoeff()) << ")";
+    result.clip_note = s.str();
+  }
+  // Divergence watchdog: consecutive trials in which |z|_2 grew.
+  const bool grew = previous && r.report.norm_2 > previous->report.norm_2;
+  r.growth = grew ? previous->growth + 1 : 0;
+  r.diverging = r.growth >= ax.diverge_after;
+  r.next = std::move(state);
+  return result;
+}
+
+void print_update(const UpdateOptions& o, const Job& job, const std::vector<AxisOutcome>& outcomes,
+                  long k, bool forced, std::ostream& out, std::ostream& err) {
+  for (std::size_t a = 0; a < outcomes.size(); ++a) {
+    const auto& r = outcomes[a].record;
+    if (!outcomes[a].clip_note.empty())
+      err << "ilc: warning: clipped: " << outcomes[a].clip_note << "\n";
+    if (r.diverging)
+      err << "ilc: warning: axis " << job.axes[a].name << ": |z|_2 has grown for " << r.growth
+          << " consecutive trials (now " << format_number(r.report.norm_2)
+          << "); learning may be diverging\n";
+  }
+  out << "recorded trial " << k << (forced ? " (forced)" : "") << "; wrote u_" << k + 1 << " to "
+      << o.out.string() << "\n";
+  for (std::size_t a = 0; a < outcomes.size(); ++a) {
+    const auto& r = outcomes[a].record.report;
+    out << "  " << job.axes[a].name << ": kappa " << opt(r.kappa) << ", p " << opt(r.p)
+        << ", r_delta " << opt(r.r_delta) << ", |z|_inf " << format_number(r.norm_inf) << ", |z|_2 "
+        << format_number(r.norm_2) << "\n";
+  }
+}
+
+/// The lock of a store that exists (a missing store is reported by Store's constructor, with
+/// no lock file left behind).
+void lock_if_it_exists(std::optional<StoreLock>& lock, const fs::path& store, std::ostream& err) {
+  std::error_code ec;
+  if (fs::exists(store, ec)) lock.emplace(store, err);
+}
+
 }  // namespace
 
 int run_init(const InitOptions& o, std::ostream& out, std::ostream& err) {
   const std::string text = read_file(o.job);
-  require_writable_output(o.out, "--out");
-  require_writable_output(o.store, "--store");
+  require_creatable(o.store, "--store");
   const Job job = parse_job(text, o.job.string());
   const auto names = job.axis_names();
   const Eigen::Index n = job.samples;
-  for (const auto& w : job.warnings) err << "ilc: warning: " << w << "\n";
-
-  // The store exists already: with this very job and no trial yet, write u_0 again (the
-  // recovery when init was killed before its output was complete); otherwise refuse.
-  std::error_code ec;
-  if (std::filesystem::exists(o.store, ec)) {
-    Store store(o.store);
-    if (store.job_yaml() != text)
-      throw InputError(o.store.string() + ": the store exists already and holds another job, expected a new store file");
-    if (store.last_active_trial() || !store.trials().empty())
-      throw InputError(o.store.string() + ": the store exists already and has trials recorded, expected a new store file");
-  }
+  std::vector<ProtectedFile> protect = {{o.store, "the store (--store)"}, {o.job, "the job file"}};
+  for (auto& r : job_references(job, o.job)) protect.push_back(std::move(r));
+  fs::path lock_name = o.store;
+  lock_name += ".lock";
+  protect.push_back({lock_name, "the store's lock file"});
+  const OutputFile output = check_output(o.out, "--out", protect);
+  for (const auto& w : job.warnings) err << "ilc: warning: " << escape_for_message(w) << "\n";
 
   // References, relative to the job file.
   std::vector<VectorXd> references(job.axes.size());
@@ -154,14 +351,14 @@ int run_init(const InitOptions& o, std::ostream& out, std::ostream& err) {
   for (std::size_t a = 0; a < job.axes.size(); ++a) {
     const AxisSpec& ax = job.axes[a];
     if (!ax.reference) continue;
-    std::filesystem::path ref = *ax.reference;
+    fs::path ref = *ax.reference;
     if (ref.is_relative()) ref = base / ref;
     std::vector<VectorXd> cols;
     try {
       cols = read_signals(ref, names, n, false);
     } catch (const InputError& e) {
-      throw InputError(std::string(e.what()) + " (reference of axis " + ax.name + ", " + job.source + ":" +
-                       std::to_string(ax.key_lines.at("reference")) + ")");
+      throw InputError(std::string(e.what()) + " (reference of axis " + ax.name + ", " +
+                       job.source + ":" + std::to_string(ax.key_lines.at("reference")) + ")");
     }
     if (cols[a].size() == 0)
       throw InputError(ref.string() + ":1:1: missing column '" + ax.name + "' for axis " + ax.name +
@@ -179,53 +376,76 @@ int run_init(const InitOptions& o, std::ostream& out, std::ostream& err) {
     u0[a] = alg->initial_state().u;
   });
 
-  if (std::filesystem::exists(o.store, ec)) {
-    write_signals(o.out, names, u0, time_step(job));
-    err << "ilc: note: " << o.store.string() << " was initialised with this job already; wrote u0 to "
-        << o.out.string() << " again\n";
+  // From here to u0 in place, no other init, update or rollback of this store runs.
+  const StoreLock lock(o.store, err);
+  // The store exists already: with this very job and no trial yet, write u_0 again (the
+  // recovery when init was killed before its output was complete); otherwise refuse.
+  std::error_code ec;
+  if (fs::exists(o.store, ec)) {
+    Store store(o.store);
+    if (store.job_yaml() != text)
+      throw InputError(
+          o.store.string() +
+          ": the store exists already and holds another job, expected a new store file");
+    if (store.last_active_trial() || !store.trials().empty())
+      throw InputError(
+          o.store.string() +
+          ": the store exists already and has trials recorded, expected a new store file");
+    write_signals(output.target, names, u0, time_step(job));
+    err << "ilc: note: " << o.store.string()
+        << " was initialised with this job already; wrote u0 to " << o.out.string() << " again\n";
     return exit_ok;
   }
   Store::create(o.store, text, o.job.string(), names, algorithms, references);
-  write_signals(o.out, names, u0, time_step(job));
-  out << "initialised " << o.store.string() << ": " << job.axes.size() << " axes, " << n << " samples; wrote u0 to "
-      << o.out.string() << "\n";
+  write_signals(output.target, names, u0, time_step(job));
+  out << "initialised " << o.store.string() << ": " << job.axes.size() << " axes, " << n
+      << " samples; wrote u0 to " << o.out.string() << "\n";
   return exit_ok;
 }
 
 int run_update(const UpdateOptions& o, std::ostream& out, std::ostream& err) {
   PhaseTimer timer(err);
+  // From loading the state to u_{k+1} in place, no other init, update or rollback of this
+  // store runs: the output always holds the u_{k+1} of the last recorded trial.
+  std::optional<StoreLock> lock;
+  lock_if_it_exists(lock, o.store, err);
   Store store(o.store);
+  if (!lock) lock.emplace(o.store, err);
   const OpenedJob opened = open_job(store);
   timer("open store and job");
   const Job& job = opened.job;
   const auto names = job.axis_names();
-  const Eigen::Index n = job.samples;
   const std::size_t axes = job.axes.size();
 
   // All input is read and checked before the store is touched.
-  require_writable_output(o.out, "--out");
-  std::vector<VectorXd> measured = read_signals(o.measured, names, n);
-  std::vector<VectorXd> applied_in;
-  if (o.applied) applied_in = read_signals(*o.applied, names, n);
-  const std::uint64_t hash = hash_signals(measured);
+  UpdateInputs in = read_update_inputs(o, job, store, *lock);
   timer("read input CSV");
 
   store.begin();
   try {
     const auto last = store.last_active_trial();
 
-    // The measured data of the trial recorded last, submitted again: write its u_{k+1} again.
-    if (last && !o.force && last->measured_hash == hash) {
-      auto prev = store.load(last->trial, static_cast<int>(axes), true);
-      bool same = true;
-      for (std::size_t a = 0; a < axes; ++a) same = same && bitwise_equal(prev[a].measured, measured[a]);
-      if (same) {
+    // The measured data of a recorded trial, submitted again: write its u_{k+1} again.
+    if (!o.force) {
+      if (auto dup = find_duplicate(store, last, in, axes)) {
         store.rollback_transaction();
+        if (o.applied)
+          for (std::size_t a = 0; a < axes; ++a)
+            if (!bitwise_equal(dup->records[a].applied, in.applied[a]))
+              throw InputError(o.applied->string() + ": axis " + names[a] +
+                               ": differs from the input recorded for trial " +
+                               std::to_string(dup->trial.iteration) + ", whose measured data " +
+                               o.measured.string() +
+                               " holds; nothing written, expected the same --applied (or --force "
+                               "to record a new "
+                               "trial, or rollback --to " +
+                               std::to_string(dup->trial.iteration - 1) + " and update again)");
         std::vector<VectorXd> outputs;
-        for (auto& r : prev) outputs.push_back(std::move(r.output));
-        write_signals(o.out, names, outputs, time_step(job));
-        err << "ilc: note: " << o.measured.string() << " holds the measured data of trial " << last->iteration
-            << ", recorded already; wrote its u_" << last->iteration + 1 << " to " << o.out.string()
+        for (auto& r : dup->records) outputs.push_back(std::move(r.output));
+        write_signals(in.out.target, names, outputs, time_step(job));
+        err << "ilc: note: " << o.measured.string() << " holds the measured data of trial "
+            << dup->trial.iteration << ", recorded already; wrote its u_"
+            << dup->trial.iteration + 1 << " to " << o.out.string()
             << " again (use --force to record it as a new trial)\n";
         return exit_ok;
       }
@@ -235,117 +455,53 @@ int run_update(const UpdateOptions& o, std::ostream& out, std::ostream& err) {
     if (last) current = store.load(last->trial, static_cast<int>(axes), false);
     timer("load state");
 
-    std::vector<AxisRecord> records(axes);
-    std::vector<std::string> clip_notes(axes);
+    std::vector<AxisOutcome> outcomes(axes);
+    const std::string measured_name = o.measured.string();
+    const std::string applied_name = o.applied ? o.applied->string() : std::string();
     for_each_axis_parallel(axes, [&](std::size_t a) {
-      const AxisSpec& ax = job.axes[a];
-      const auto t0 = std::chrono::steady_clock::now();
-      auto alg = make_algorithm(job, ax);
-      const auto t1 = std::chrono::steady_clock::now();
-      ilc::LearningState state = last ? current[a].next : alg->initial_state();
-      library_call(o.store.string() + ": axis " + ax.name, [&] {
-        alg->validate(state);
-        return 0;
-      });
-      AxisRecord& r = records[a];
-      r.measured = std::move(measured[a]);
-      if (o.applied) r.applied = std::move(applied_in[a]);
-      else r.applied = last ? current[a].output : state.u;
-      VectorXd z = opened.references[a].size() ? VectorXd(r.measured - opened.references[a]) : r.measured;
-      const VectorXd* applied_ptr = bitwise_equal(r.applied, state.u) ? nullptr : &r.applied;
-      const std::string context = (o.applied && applied_ptr ? o.applied->string() + " / " : std::string()) +
-                                  o.measured.string() + ": axis " + ax.name;
-      r.report = library_call(context, [&] { return alg->step(state, z, applied_ptr); });
-      if (timer.on()) {
-        const auto t2 = std::chrono::steady_clock::now();
-        std::ostringstream s;
-        s << "ilc: timing:   axis " << ax.name << ": design " << std::chrono::duration<double>(t1 - t0).count()
-          << " s, step " << std::chrono::duration<double>(t2 - t1).count() << " s\n";
-        err << s.str();
-      }
-
-      // Safety limits: the change from the applied input first, then the bound on |u|.
-      r.output = state.u;
-      Eigen::Index n_du = 0, n_u = 0;
-      if (ax.du_max) {
-        for (Eigen::Index t = 0; t < n; ++t) {
-          double lo = r.applied[t] - *ax.du_max, hi = r.applied[t] + *ax.du_max;
-          double v = std::clamp(r.output[t], lo, hi);
-          if (v != r.output[t]) ++n_du, r.output[t] = v;
-        }
-      }
-      if (ax.u_max) {
-        for (Eigen::Index t = 0; t < n; ++t) {
-          double v = std::clamp(r.output[t], -*ax.u_max, *ax.u_max);
-          if (v != r.output[t]) ++n_u, r.output[t] = v;
-        }
-      }
-      r.clipped = n_du + n_u > 0;
-      if (r.clipped) {
-        std::ostringstream s;
-        s << "axis " << ax.name << ": u_" << r.report.iteration + 1;
-        if (n_du) s << " changes by more than du_max " << format_number(*ax.du_max) << " at " << n_du << " samples";
-        if (n_du && n_u) s << " and";
-        if (n_u) s << " exceeds u_max " << format_number(*ax.u_max) << " at " << n_u << " samples";
-        s << " (largest |u| " << format_number(state.u.cwiseAbs().maxCoeff()) << ", largest change "
-          << format_number((state.u - r.applied).cwiseAbs().maxCoeff()) << ")";
-        clip_notes[a] = s.str();
-      }
-      // Divergence watchdog: consecutive trials in which |z|_2 grew.
-      const bool grew = last && r.report.norm_2 > current[a].report.norm_2;
-      r.growth = grew ? current[a].growth + 1 : 0;
-      r.diverging = r.growth >= ax.diverge_after;
-      r.next = std::move(state);
+      outcomes[a] = learn_axis(job, job.axes[a], last ? &current[a] : nullptr,
+                               std::move(in.measured[a]), o.applied ? &in.applied[a] : nullptr,
+                               opened.references[a], measured_name, applied_name, timer.on());
     });
-
+    for (const auto& oc : outcomes) err << oc.timing;
     timer("learning step (all axes)");
-    bool any_clipped = false;
-    for (const auto& note : clip_notes) any_clipped = any_clipped || !note.empty();
-    if (any_clipped && o.strict) {
-      store.rollback_transaction();
-      std::string all;
-      for (const auto& note : clip_notes)
-        if (!note.empty()) all += (all.empty() ? "" : "; ") + note;
-      throw Failure("refused under --strict, nothing recorded: " + all);
+
+    std::string refused;
+    for (const auto& oc : outcomes)
+      if (!oc.clip_note.empty()) refused += (refused.empty() ? "" : "; ") + oc.clip_note;
+    if (!refused.empty() && o.strict)
+      throw Failure("refused under --strict, nothing recorded: " + refused);
+
+    // Persist: the trial, then u_{k+1} in place, both under the lock.
+    const long k = outcomes.front().record.report.iteration;
+    std::vector<AxisRecord> records;
+    records.reserve(axes);
+    for (auto& oc : outcomes) {
+      if (oc.record.report.iteration != k)
+        throw Failure(o.store.string() +
+                      ": the store is damaged: the axes are at different trials");
+      records.push_back(std::move(oc.record));
     }
-
-    const long k = records.front().report.iteration;
-    for (const auto& r : records)
-      if (r.report.iteration != k) throw Failure(o.store.string() + ": the store is damaged: the axes are at different trials");
-    store.record(k, hash, o.force, records);
+    store.record(k, in.hash, o.force, records);
     timer("store writes");
-    fault_point("before-commit");
+    ILC_FAULT_POINT("before-commit");
     store.commit();
-    fault_point("after-commit");
+    ILC_FAULT_POINT("after-commit");
     timer("commit");
-
     std::vector<VectorXd> outputs;
     outputs.reserve(axes);
     for (const auto& r : records) outputs.push_back(r.output);
-    write_signals(o.out, names, outputs, time_step(job));
+    write_signals(in.out.target, names, outputs, time_step(job));
     timer("write output CSV");
+    for (std::size_t a = 0; a < axes; ++a) outcomes[a].record = std::move(records[a]);
 
-    for (std::size_t a = 0; a < axes; ++a) {
-      const auto& r = records[a];
-      if (!clip_notes[a].empty()) err << "ilc: warning: clipped: " << clip_notes[a] << "\n";
-      if (r.diverging)
-        err << "ilc: warning: axis " << job.axes[a].name << ": |z|_2 has grown for " << r.growth
-            << " consecutive trials (now " << format_number(r.report.norm_2) << "); learning may be diverging\n";
-    }
-    out << "recorded trial " << k << (o.force && last && last->measured_hash == hash ? " (forced)" : "") << "; wrote u_" << k + 1
-        << " to " << o.out.string() << "\n";
-    for (std::size_t a = 0; a < axes; ++a) {
-      const auto& r = records[a].report;
-      out << "  " << job.axes[a].name << ": kappa " << opt(r.kappa) << ", p " << opt(r.p) << ", r_delta " << opt(r.r_delta)
-          << ", |z|_inf " << format_number(r.norm_inf) << ", |z|_2 " << format_number(r.norm_2) << "\n";
-    }
+    print_update(o, job, outcomes, k, o.force && last && last->measured_hash == in.hash, out, err);
     return exit_ok;
   } catch (...) {
     store.rollback_transaction();
     throw;
   }
 }
-
 int run_history(const HistoryOptions& o, std::ostream& out, std::ostream&) {
   Store store(o.store);
   const auto rows = store.history();
@@ -356,16 +512,20 @@ int run_history(const HistoryOptions& o, std::ostream& out, std::ostream&) {
       if (h.trial.abandoned) continue;
       out << (first ? "\n" : ",\n");
       first = false;
-      auto num = [](const std::optional<double>& v) { return v ? json_number(*v) : std::string("null"); };
+      auto num = [](const std::optional<double>& v) {
+        return v ? json_number(*v) : std::string("null");
+      };
       out << "  {\"iteration\": " << h.trial.iteration << ", \"axis\": " << json_string(h.axis_name)
-          << ", \"kappa\": " << num(h.kappa) << ", \"p\": " << num(h.p) << ", \"r_delta\": " << num(h.r_delta)
-          << ", \"norm_inf\": " << json_number(h.norm_inf) << ", \"norm_2\": " << json_number(h.norm_2) << "}";
+          << ", \"kappa\": " << num(h.kappa) << ", \"p\": " << num(h.p)
+          << ", \"r_delta\": " << num(h.r_delta) << ", \"norm_inf\": " << json_number(h.norm_inf)
+          << ", \"norm_2\": " << json_number(h.norm_2) << "}";
     }
     out << (first ? "]\n" : "\n]\n");
     return exit_ok;
   }
   // A table with columns as wide as their widest value.
-  std::vector<std::vector<std::string>> table = {{"iteration", "axis", "kappa", "p", "r_delta", "norm_inf", "norm_2", "status"}};
+  std::vector<std::vector<std::string>> table = {
+      {"iteration", "axis", "kappa", "p", "r_delta", "norm_inf", "norm_2", "status"}};
   for (const auto& h : rows) {
     std::string status;
     auto add = [&](const char* s) {
@@ -376,8 +536,9 @@ int run_history(const HistoryOptions& o, std::ostream& out, std::ostream&) {
     if (h.diverging) add("diverging");
     if (h.clipped) add("clipped");
     if (h.trial.forced) add("forced");
-    table.push_back({std::to_string(h.trial.iteration), h.axis_name, opt(h.kappa), opt(h.p), opt(h.r_delta),
-                     format_number(h.norm_inf), format_number(h.norm_2), status.empty() ? "ok" : status});
+    table.push_back({std::to_string(h.trial.iteration), h.axis_name, opt(h.kappa), opt(h.p),
+                     opt(h.r_delta), format_number(h.norm_inf), format_number(h.norm_2),
+                     status.empty() ? "ok" : status});
   }
   std::vector<std::size_t> width(table.front().size(), 0);
   for (const auto& row : table)
@@ -400,8 +561,10 @@ int run_export(const ExportOptions& o, std::ostream& out, std::ostream&) {
   const auto trial = store.trial_at(o.iteration);
   if (!trial) {
     const auto last = store.last_active_trial();
-    throw InputError(o.store.string() + ": --iteration " + std::to_string(o.iteration) + ": no such trial, expected " +
-                     (last ? "0.." + std::to_string(last->iteration) : std::string("a recorded trial (none yet)")));
+    throw InputError(o.store.string() + ": --iteration " + std::to_string(o.iteration) +
+                     ": no such trial, expected " +
+                     (last ? "0.." + std::to_string(last->iteration)
+                           : std::string("a recorded trial (none yet)")));
   }
   auto records = store.load(trial->trial, static_cast<int>(job.axes.size()), true);
   std::error_code ec;
@@ -414,7 +577,8 @@ int run_export(const ExportOptions& o, std::ostream& out, std::ostream&) {
     return cols;
   };
   const auto ts = time_step(job);
-  write_signals(o.dir / "measured.csv", names, column([](AxisRecord& r) { return r.measured; }), ts);
+  write_signals(o.dir / "measured.csv", names, column([](AxisRecord& r) { return r.measured; }),
+                ts);
   write_signals(o.dir / "applied.csv", names, column([](AxisRecord& r) { return r.applied; }), ts);
   write_signals(o.dir / "u_next.csv", names, column([](AxisRecord& r) { return r.output; }), ts);
   bool any_z = false;
@@ -423,20 +587,31 @@ int run_export(const ExportOptions& o, std::ostream& out, std::ostream&) {
   if (any_z) {
     write_signals(o.dir / "z_hat_next.csv", names, column([n = job.samples](AxisRecord& r) {
                     return r.next.z_hat.size() ? r.next.z_hat : VectorXd(VectorXd::Zero(n));
-                  }), ts);
+                  }),
+                  ts);
     files += ", z_hat_next.csv";
   }
-  out << "exported trial " << o.iteration << (trial->abandoned ? " (abandoned)" : "") << " to " << o.dir.string() << ": "
-      << files << "\n";
+  out << "exported trial " << o.iteration << (trial->abandoned ? " (abandoned)" : "") << " to "
+      << o.dir.string() << ": " << files << "\n";
   return exit_ok;
 }
 
 int run_rollback(const RollbackOptions& o, std::ostream& out, std::ostream& err) {
+  std::optional<StoreLock> lock;
+  lock_if_it_exists(lock, o.store, err);
   Store store(o.store);
+  if (!lock) lock.emplace(o.store, err);
   const OpenedJob opened = open_job(store);
   const Job& job = opened.job;
-  if (o.out) require_writable_output(*o.out, "--out");
-  if (o.to < -1) throw InputError("--to " + std::to_string(o.to) + ": out of range, expected -1 (back to u0) or a recorded trial");
+  std::optional<OutputFile> output;
+  if (o.out) {
+    std::vector<ProtectedFile> protect = store_files(store.path(), *lock);
+    for (auto& r : job_references(job, job.source)) protect.push_back(std::move(r));
+    output = check_output(*o.out, "--out", protect);
+  }
+  if (o.to < -1)
+    throw InputError("--to " + std::to_string(o.to) +
+                     ": out of range, expected -1 (back to u0) or a recorded trial");
   store.begin();
   try {
     const auto last = store.last_active_trial();
@@ -444,24 +619,28 @@ int run_rollback(const RollbackOptions& o, std::ostream& out, std::ostream& err)
     if (o.to >= 0) {
       const auto t = store.trial_at(o.to);
       if (!t || t->abandoned)
-        throw InputError(o.store.string() + ": --to " + std::to_string(o.to) + ": no such active trial, expected -1.." +
+        throw InputError(o.store.string() + ": --to " + std::to_string(o.to) +
+                         ": no such active trial, expected -1.." +
                          (last ? std::to_string(last->iteration) : std::string("-1")));
       if (o.out) {
         auto recs = store.load(t->trial, static_cast<int>(job.axes.size()), false);
         for (std::size_t a = 0; a < recs.size(); ++a) outputs[a] = recs[a].output;
       }
     } else if (o.out) {
-      for (std::size_t a = 0; a < job.axes.size(); ++a) outputs[a] = make_algorithm(job, job.axes[a])->initial_state().u;
+      for (std::size_t a = 0; a < job.axes.size(); ++a)
+        outputs[a] = make_algorithm(job, job.axes[a])->initial_state().u;
     }
     const int abandoned = store.abandon_after(o.to);
-    store.add_event("rollback", "to " + std::to_string(o.to) + ", abandoned " + std::to_string(abandoned) + " trials");
+    store.add_event("rollback", "to " + std::to_string(o.to) + ", abandoned " +
+                                    std::to_string(abandoned) + " trials");
     store.commit();
-    if (o.out) write_signals(*o.out, job.axis_names(), outputs, time_step(job));
+    if (output) write_signals(output->target, job.axis_names(), outputs, time_step(job));
     out << "rolled back to the state after trial " << o.to << ": " << abandoned
         << " later trials marked abandoned; the next update records trial " << o.to + 1;
     if (o.out) out << "; wrote u_" << o.to + 1 << " to " << o.out->string();
     out << "\n";
-    if (abandoned == 0) err << "ilc: note: nothing to abandon, trial " << o.to << " is the last one\n";
+    if (abandoned == 0)
+      err << "ilc: note: nothing to abandon, trial " << o.to << " is the last one\n";
     return exit_ok;
   } catch (...) {
     store.rollback_transaction();
@@ -470,79 +649,99 @@ int run_rollback(const RollbackOptions& o, std::ostream& out, std::ostream& err)
 }
 
 int run_design(const DesignOptions& o, std::ostream& out, std::ostream&) {
-  auto check = [](double v, const char* what, bool allow_zero) {
-    if (!std::isfinite(v) || v < 0.0 || (!allow_zero && v == 0.0))
-      throw InputError(std::string(what) + " " + format_number(v) + ": out of range, expected a variance " +
-                       (allow_zero ? ">= 0" : "> 0"));
+  // The library validates the variances and the gain (one source of truth); a result that
+  // overflows is refused here rather than printed as inf or nan.
+  std::string given = "--r-n " + format_number(o.r_n);
+  if (o.r_delta_d) given += " --r-delta-d " + format_number(*o.r_delta_d);
+  if (o.kappa_inf) given += " --kappa-inf " + format_number(*o.kappa_inf);
+  const std::string context = "design (" + given + ")";
+  auto require_finite = [&](double v, const char* what) {
+    if (!std::isfinite(v))
+      throw InputError(context + ": " + what + " is " + format_number(v) +
+                       ", expected inputs whose result is a finite number");
   };
-  check(o.r_n, "--r-n", false);
   if (o.r_delta_d) {
-    check(*o.r_delta_d, "--r-delta-d", true);
-    const double p = library_call("design", [&] { return ilc::p_infinity(o.r_n, *o.r_delta_d); });
-    const double kappa = library_call("design", [&] { return ilc::kappa_infinity(o.r_n, *o.r_delta_d); });
+    const double p = library_call(context, [&] { return ilc::p_infinity(o.r_n, *o.r_delta_d); });
+    const double kappa =
+        library_call(context, [&] { return ilc::kappa_infinity(o.r_n, *o.r_delta_d); });
+    require_finite(p, "p_inf");
+    require_finite(kappa, "kappa_inf");
     if (o.json)
       out << "{\"r_n\": " << json_number(o.r_n) << ", \"r_delta_d\": " << json_number(*o.r_delta_d)
-          << ", \"p_inf\": " << json_number(p) << ", \"kappa_inf\": " << json_number(kappa) << "}\n";
+          << ", \"p_inf\": " << json_number(p) << ", \"kappa_inf\": " << json_number(kappa)
+          << "}\n";
     else
       out << "p_inf = " << format_number(p) << "\nkappa_inf = " << format_number(kappa) << "\n";
     return exit_ok;
   }
-  if (!o.kappa_inf) throw InputError("design: expected --r-delta-d or --kappa-inf");
+  if (!o.kappa_inf)
+    throw InputError(
+        "design: expected --r-delta-d Y (prints p_inf, kappa_inf) or --kappa-inf K (prints "
+        "r_delta_d)");
   const double k = *o.kappa_inf;
-  if (!(k > 0.0 && k < 1.0)) throw InputError("--kappa-inf " + format_number(k) + ": out of range, expected a gain in (0, 1)");
-  const double r = library_call("design", [&] { return ilc::r_delta_d_for_kappa(o.r_n, k); });
+  const double r = library_call(context, [&] { return ilc::r_delta_d_for_kappa(o.r_n, k); });
+  require_finite(r, "r_delta_d");
   if (o.json)
-    out << "{\"r_n\": " << json_number(o.r_n) << ", \"kappa_inf\": " << json_number(k) << ", \"r_delta_d\": " << json_number(r)
-        << "}\n";
+    out << "{\"r_n\": " << json_number(o.r_n) << ", \"kappa_inf\": " << json_number(k)
+        << ", \"r_delta_d\": " << json_number(r) << "}\n";
   else
     out << "r_delta_d = " << format_number(r) << "\n";
   return exit_ok;
 }
 
-bool have_experiment() {
-#ifdef ILC_HAVE_ROBOT
-  return true;
-#else
-  return false;
-#endif
+namespace {
+
+bool is_executable_file(const fs::path& p) {
+  std::error_code ec;
+  return fs::is_regular_file(p, ec) && ::access(p.c_str(), X_OK) == 0;
 }
 
-int run_experiment(const ExperimentCommandOptions& o, std::ostream& out, std::ostream& err) {
-#ifdef ILC_HAVE_ROBOT
-  ilc::robot::ExperimentOptions e;
-  e.out_dir = o.out_dir;
-  e.robot_model = o.robot_model;
-  e.iterations = o.iterations;
-  e.seed = o.seed;
-  e.paper_models = o.paper_models;
-  std::size_t last_len = 0;
-  std::mutex progress_mutex;  // the experiment reports from more than one thread
-  e.progress = [&](const std::string& msg) {
-    std::lock_guard<std::mutex> lock(progress_mutex);
-    // One updating line: return to its start, overwrite, blank what is left of the last one.
-    err << '\r' << msg;
-    if (msg.size() < last_len) err << std::string(last_len - msg.size(), ' ') << '\r' << msg;
-    last_len = msg.size();
-    err.flush();
-  };
-  try {
-    ilc::robot::run_experiment(e);
-  } catch (const ilc::InvalidArgument& ex) {
-    if (last_len) err << '\n';
-    throw InputError(std::string("experiment: ") + ex.what());
-  } catch (const std::exception& ex) {
-    if (last_len) err << '\n';
-    throw Failure(std::string("experiment: ") + ex.what());
-  }
-  if (last_len) err << '\n';
-  out << "experiment written to " << o.out_dir.string() << "\n";
-  return exit_ok;
-#else
-  (void)o;
-  (void)out;
-  (void)err;
-  throw Failure("this ilc was built without the robot experiment (configure with -DILC_BUILD_ROBOT=ON)");
+}  // namespace
+
+std::optional<fs::path> find_experiment() {
+  std::error_code ec;
+  const fs::path self = fs::read_symlink("/proc/self/exe", ec);
+  std::vector<fs::path> candidates;
+  if (!ec) {
+    candidates.push_back(self.parent_path() / experiment_executable);
+#if defined(ILC_TOOL_BUILD_DIR) && defined(ILC_EXPERIMENT_BUILD_DIR)
+    // The ilc of a build tree finds the experiment of the same build tree.
+    std::error_code ec2;
+    if (fs::equivalent(self.parent_path(), ILC_TOOL_BUILD_DIR, ec2) && !ec2)
+      candidates.push_back(fs::path(ILC_EXPERIMENT_BUILD_DIR) / experiment_executable);
 #endif
+  }
+  if (const char* path = std::getenv("PATH")) {
+    std::string_view rest(path);
+    while (true) {
+      const auto colon = rest.find(':');
+      const std::string_view dir = rest.substr(0, colon);
+      candidates.push_back((dir.empty() ? fs::path(".") : fs::path(dir)) / experiment_executable);
+      if (colon == std::string_view::npos) break;
+      rest.remove_prefix(colon + 1);
+    }
+  }
+  for (const auto& c : candidates)
+    if (is_executable_file(c)) return c;
+  return std::nullopt;
+}
+
+int run_experiment(const std::vector<std::string>& args, std::ostream& err) {
+  const auto exe = find_experiment();
+  if (!exe)
+    throw Failure(
+        std::string("experiment: ") + experiment_executable +
+        " not found next to this ilc or on PATH; it is built with the robot experiment "
+        "(MuJoCo): configure with -DILC_BUILD_ROBOT=ON, build the target ilc_experiment and "
+        "install it (cmake --install) or put its directory on PATH");
+  std::vector<std::string> full = {exe->string()};
+  full.insert(full.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : full) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  err.flush();
+  ::execv(exe->c_str(), argv.data());
+  throw Failure("experiment: cannot run " + exe->string() + " (" + std::strerror(errno) + ")");
 }
 
 }  // namespace ilc::app

@@ -2,12 +2,11 @@
 // (exit 1) propagate to main, which prints them as one line on stderr.
 #pragma once
 
-#include <cstdint>
 #include <filesystem>
-#include <functional>
 #include <iosfwd>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace ilc::app {
 
@@ -19,7 +18,7 @@ struct InitOptions {
 
 struct UpdateOptions {
   std::filesystem::path store;
-  std::filesystem::path measured;
+  std::filesystem::path measured;  ///< the raw output y_k (the step gets z_k = y_k - r)
   std::filesystem::path out;
   std::optional<std::filesystem::path> applied;
   bool force = false;   ///< record even when the measured data equal the last trial's
@@ -50,22 +49,21 @@ struct DesignOptions {
   bool json = false;
 };
 
-struct ExperimentCommandOptions {
-  std::filesystem::path out_dir = "results/irb1400";
-  std::filesystem::path robot_model;
-  int iterations = 15;
-  std::uint64_t seed = 1;
-  bool paper_models = false;
-};
-
 int run_init(const InitOptions& o, std::ostream& out, std::ostream& err);
 int run_update(const UpdateOptions& o, std::ostream& out, std::ostream& err);
 int run_history(const HistoryOptions& o, std::ostream& out, std::ostream& err);
 int run_export(const ExportOptions& o, std::ostream& out, std::ostream& err);
 int run_rollback(const RollbackOptions& o, std::ostream& out, std::ostream& err);
 int run_design(const DesignOptions& o, std::ostream& out, std::ostream& err);
-/// Only when built with the robot experiment (ILC_HAVE_ROBOT); otherwise reports that.
-int run_experiment(const ExperimentCommandOptions& o, std::ostream& out, std::ostream& err);
-bool have_experiment();
+
+/// The robot experiment is a separate executable (it links MuJoCo; ilc does not).
+inline constexpr const char* experiment_executable = "ilc-experiment";
+/// Where `ilc experiment` finds it, as git finds its subcommands: next to this ilc's own
+/// executable (/proc/self/exe), then, for the ilc of a build tree, in that tree's robot/
+/// directory, then on PATH.
+std::optional<std::filesystem::path> find_experiment();
+/// Replaces this process with `ilc-experiment args...`. Throws Failure (exit 1) saying how to
+/// get it when it is not found, or when it cannot be run.
+int run_experiment(const std::vector<std::string>& args, std::ostream& err);
 
 }  // namespace ilc::app

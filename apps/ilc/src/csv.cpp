@@ -32,7 +32,7 @@ std::string join(const std::vector<std::string>& names) {
 
 std::string shown(std::string_view s) {
   constexpr std::size_t max_len = 40;
-  std::string out(s.substr(0, max_len));
+  std::string out = escape_for_message(s.substr(0, max_len));
   if (s.size() > max_len) out += "...";
   return "'" + out + "'";
 }
@@ -47,11 +47,12 @@ unsigned worker_count(Eigen::Index n) {
   return std::clamp(std::thread::hardware_concurrency(), 1u, 8u);
 }
 
-// Narrows the field [a, b) to its number: blanks around it and a leading '+' dropped.
+// Narrows the field [a, b) to its number: blanks around it and a leading '+' dropped (one sign
+// only: "+-1" keeps its '+' and is no number, as in parse_number).
 void trim_number(const char*& a, const char*& b) {
   while (a < b && is_blank(*a)) ++a;
   while (b > a && is_blank(b[-1])) --b;
-  if (a < b && *a == '+') ++a;
+  if (a < b && *a == '+' && !(a + 1 < b && a[1] == '-')) ++a;
 }
 
 // Parses one well-formed line of ncols numbers into dest at row; false on anything unusual.

@@ -14,7 +14,8 @@ class InputError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// Any other failure (I/O, SQLite, a refused update under --strict): exit status 1.
+/// Any other failure (I/O, SQLite, a refused update under --strict, a non-finite result, a
+/// store locked for too long): exit status 1.
 class Failure : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
@@ -23,5 +24,9 @@ class Failure : public std::runtime_error {
 inline constexpr int exit_ok = 0;
 inline constexpr int exit_failure = 1;
 inline constexpr int exit_bad_input = 2;
+
+/// Every error line starts with this; main prints the message through escape_for_message
+/// (numbers.hpp), so a byte read from a file never reaches the terminal raw.
+inline constexpr const char* error_prefix = "ilc: error: ";
 
 }  // namespace ilc::app

@@ -1,20 +1,56 @@
 #include "files.hpp"
 
-#include "errors.hpp"
-
-#include <cerrno>
-#include <csignal>
-#include <cstdlib>
-#include <cstring>
 #include <fcntl.h>
 #include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <cerrno>
+#include <chrono>
+#include <climits>
+#include <cmath>
+#include <csignal>
+#include <cstdlib>
+#include <cstring>
+#include <ostream>
+#include <thread>
+
+#include "errors.hpp"
+#include "numbers.hpp"
+
 namespace ilc::app {
 namespace {
 
 std::string errno_text() { return std::strerror(errno); }
+
+constexpr std::size_t temp_suffix_length = 12;  // "." + name + ".tmp-XXXXXX" (write_file_atomic)
+
+const char* file_kind(mode_t mode) {
+  if (S_ISDIR(mode)) return "a directory";
+  if (S_ISFIFO(mode)) return "a FIFO";
+  if (S_ISCHR(mode)) return "a character device";
+  if (S_ISBLK(mode)) return "a block device";
+  if (S_ISSOCK(mode)) return "a socket";
+  return "not a regular file";
+}
+
+/// True when the file starts with the SQLite header "SQLite format 3\0".
+bool is_sqlite_file(const std::filesystem::path& path) {
+  static constexpr char magic[16] = {'S', 'Q', 'L', 'i', 't', 'e', ' ', 'f',
+                                     'o', 'r', 'm', 'a', 't', ' ', '3', '\0'};
+  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK | O_NOCTTY);
+  if (fd < 0) return false;
+  char head[16];
+  ssize_t got = 0;
+  do got = ::pread(fd, head, sizeof head, 0);
+  while (got < 0 && errno == EINTR);
+  ::close(fd);
+  return got == static_cast<ssize_t>(sizeof head) && std::memcmp(head, magic, sizeof head) == 0;
+}
+
+bool same_file(const struct stat& a, const struct stat& b) {
+  return a.st_dev == b.st_dev && a.st_ino == b.st_ino;
+}
 
 std::filesystem::path parent_or_dot(const std::filesystem::path& path) {
   auto dir = path.parent_path();
@@ -69,10 +105,12 @@ MappedFile::~MappedFile() {
   if (data_) ::munmap(const_cast<char*>(data_), size_);
 }
 
+#ifdef ILC_FAULT_INJECTION
 void fault_point(const char* name) {
   const char* want = std::getenv("ILC_FAULT");
   if (want && std::strcmp(want, name) == 0) ::raise(SIGKILL);
 }
+#endif
 
 void sync_directory(const std::filesystem::path& dir) {
   int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
@@ -82,18 +120,145 @@ void sync_directory(const std::filesystem::path& dir) {
   if (rc != 0) throw Failure(dir.string() + ": fsync failed (" + errno_text() + ")");
 }
 
+OutputFile check_output(const std::filesystem::path& path, const char* option,
+                        const std::vector<ProtectedFile>& protect) {
+  namespace fs = std::filesystem;
+  const std::string shown = std::string(option) + " " + escape_for_message(path.string());
+  auto refuse = [&](const std::string& why) { throw InputError(shown + ": " + why); };
+  if (path.empty()) throw InputError(std::string(option) + " '': empty path, expected a file name");
+
+  // A symbolic link is written through: its final target is the file replaced.
+  fs::path target = path;
+  for (int hops = 0;; ++hops) {
+    struct stat lst {};
+    if (::lstat(target.c_str(), &lst) != 0 || !S_ISLNK(lst.st_mode)) break;
+    if (hops == 40) refuse("too many levels of symbolic links, expected a link to a file");
+    std::error_code ec;
+    const fs::path link = fs::read_symlink(target, ec);
+    if (ec) refuse("cannot read the symbolic link (" + ec.message() + ")");
+    target = link.is_absolute() ? link : parent_or_dot(target) / link;
+  }
+  const std::string name = target.filename().string();
+  if (name.empty() || name == "." || name == "..") refuse("is a directory, expected a file name");
+
+  const fs::path dir = parent_or_dot(target);
+  struct stat dst {};
+  if (::stat(dir.c_str(), &dst) != 0 || !S_ISDIR(dst.st_mode))
+    refuse("directory " + escape_for_message(dir.string()) +
+           " does not exist, expected an existing directory");
+  if (::access(dir.c_str(), W_OK | X_OK) != 0)
+    refuse("directory " + escape_for_message(dir.string()) + " is not writable (" + errno_text() +
+           ")");
+  long name_max = ::pathconf(dir.c_str(), _PC_NAME_MAX);
+  if (name_max <= 0) name_max = NAME_MAX;
+  if (name.size() + temp_suffix_length > static_cast<std::size_t>(name_max))
+    refuse("the file name is " + std::to_string(name.size()) + " bytes long, expected at most " +
+           std::to_string(static_cast<std::size_t>(name_max) - temp_suffix_length) +
+           " (with its temporary sibling's 12 extra bytes, the directory allows " +
+           std::to_string(name_max) + ")");
+
+  struct stat st {};
+  const bool exists = ::stat(target.c_str(), &st) == 0;
+  if (exists) {
+    if (!S_ISREG(st.st_mode))
+      refuse(std::string("is ") + file_kind(st.st_mode) +
+             ", expected a regular file or a new name");
+    if (is_sqlite_file(target))
+      refuse(
+          "is an SQLite database (an ilc store?), expected a signal file to replace; refusing to "
+          "overwrite it");
+  }
+  std::error_code ec;
+  const fs::path target_abs = fs::weakly_canonical(target, ec);
+  for (const auto& p : protect) {
+    if (p.path.empty()) continue;
+    struct stat pst {};
+    bool same = false;
+    if (exists && ::stat(p.path.c_str(), &pst) == 0) {
+      same = same_file(st, pst);
+    } else if (!exists) {
+      // Not there yet (init's --store): compare the resolved names.
+      std::error_code ec2;
+      same = !ec && fs::weakly_canonical(p.path, ec2) == target_abs && !ec2;
+    }
+    if (same)
+      refuse("is " + p.what + " (" + escape_for_message(p.path.string()) +
+             "), expected a different file for the output");
+  }
+  return OutputFile{path, target};
+}
+
+StoreLock::StoreLock(const std::filesystem::path& store, std::ostream& err) {
+  std::error_code ec;
+  std::filesystem::path real = std::filesystem::weakly_canonical(store, ec);
+  if (ec) real = store;
+  path_ = real;
+  path_ += ".lock";
+  fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | O_NOFOLLOW, 0644);
+  if (fd_ < 0)
+    throw Failure(store.string() + ": cannot open its lock file " + path_.string() + " (" +
+                  errno_text() + ")");
+  auto try_lock = [&] {
+    struct flock fl {};
+    fl.l_type = F_WRLCK;
+    fl.l_whence = SEEK_SET;
+    if (::fcntl(fd_, F_SETLK, &fl) == 0) return true;
+    if (errno == EACCES || errno == EAGAIN || errno == EINTR) return false;
+    const std::string why = errno_text();
+    ::close(fd_);
+    throw Failure(store.string() + ": cannot lock " + path_.string() + " (" + why + ")");
+  };
+  auto holder = [&]() -> std::string {
+    struct flock q {};
+    q.l_type = F_WRLCK;
+    q.l_whence = SEEK_SET;
+    if (::fcntl(fd_, F_GETLK, &q) == 0 && q.l_type != F_UNLCK && q.l_pid > 0)
+      return "pid " + std::to_string(q.l_pid);
+    return "pid unknown";
+  };
+  if (try_lock()) return;
+
+  double timeout = 30.0;
+  if (const char* env = std::getenv("ILC_LOCK_TIMEOUT")) {
+    const auto v = parse_number(env);
+    if (v && std::isfinite(*v) && *v >= 0.0) timeout = *v;
+  }
+  err << "ilc: note: waiting for " << escape_for_message(store.string()) << ": another process ("
+      << holder() << ") is changing it\n";
+  err.flush();
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout);
+  for (;;) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    if (try_lock()) return;
+    if (std::chrono::steady_clock::now() >= deadline) break;
+  }
+  const std::string who = holder();
+  ::close(fd_);
+  throw Failure(
+      escape_for_message(store.string()) + ": locked by another process (" + who + ") for " +
+      format_number(timeout) +
+      " s, expected it to finish; nothing done (ILC_LOCK_TIMEOUT sets the wait in seconds)");
+}
+
+StoreLock::~StoreLock() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
 void write_file_atomic(const std::filesystem::path& path, std::string_view contents) {
   write_file_atomic(path, std::vector<std::string_view>{contents});
 }
 
-void write_file_atomic(const std::filesystem::path& path, const std::vector<std::string_view>& parts) {
+void write_file_atomic(const std::filesystem::path& path,
+                       const std::vector<std::string_view>& parts) {
   const auto dir = parent_or_dot(path);
   std::string name = path.filename().string();
   name.insert(0, 1, '.');
   name += ".tmp-XXXXXX";
   std::string tmp = (dir / name).string();
   int fd = ::mkstemp(tmp.data());
-  if (fd < 0) throw Failure(path.string() + ": cannot create a temporary file in " + dir.string() + " (" + errno_text() + ")");
+  if (fd < 0)
+    throw Failure(path.string() + ": cannot create a temporary file in " + dir.string() + " (" +
+                  errno_text() + ")");
   auto fail = [&](const std::string& what) {
     std::string why = errno_text();
     ::close(fd);
@@ -120,7 +285,7 @@ void write_file_atomic(const std::filesystem::path& path, const std::vector<std:
     ::unlink(tmp.c_str());
     throw Failure(path.string() + ": close failed (" + why + ")");
   }
-  fault_point("before-rename");
+  ILC_FAULT_POINT("before-rename");
   if (::rename(tmp.c_str(), path.c_str()) != 0) {
     std::string why = errno_text();
     ::unlink(tmp.c_str());

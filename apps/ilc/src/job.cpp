@@ -1,27 +1,31 @@
 #include "job.hpp"
 
-#include "errors.hpp"
-#include "numbers.hpp"
+#include <yaml-cpp/yaml.h>
 
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <complex>
 #include <ilc/butterworth.hpp>
 #include <ilc/operators.hpp>
 #include <ilc/system.hpp>
 #include <ilc/types.hpp>
-
-#include <yaml-cpp/yaml.h>
-
-#include <algorithm>
-#include <cmath>
 #include <new>
 #include <set>
+
+#include "errors.hpp"
+#include "numbers.hpp"
 
 namespace ilc::app {
 namespace {
 
 // Keys and where they apply (docs/job-file.md).
-const std::vector<std::string> top_keys = {"samples", "sample_time", "time_column", "diverge_after", "axes"};
-const std::vector<std::string> common_axis_keys = {"name", "reference", "algorithm", "u_max", "du_max", "diverge_after"};
-const std::vector<std::string> kalman_keys = {"model", "zeta", "weight_filter", "p0", "r_n", "r_delta_d", "delta_g", "backend"};
+const std::vector<std::string> top_keys = {"samples", "sample_time", "time_column", "diverge_after",
+                                           "axes"};
+const std::vector<std::string> common_axis_keys = {"name",  "reference", "algorithm",
+                                                   "u_max", "du_max",    "diverge_after"};
+const std::vector<std::string> kalman_keys = {"model", "zeta",      "weight_filter", "p0",
+                                              "r_n",   "r_delta_d", "delta_g",       "backend"};
 const std::vector<std::string> fixed_keys = {"kappa"};
 const std::vector<std::string> traditional_keys = {"q_filter", "l_filter"};
 const std::vector<std::string> model_keys = {"num", "den"};
@@ -52,26 +56,34 @@ int line_of(const YAML::Node& node) { return node.Mark().line + 1; }
 
 class Reader {
  public:
-  Reader(std::string source, std::vector<std::string>* warnings) : source_(std::move(source)), warnings_(warnings) {}
+  Reader(std::string source, std::vector<std::string>* warnings)
+      : source_(std::move(source)), warnings_(warnings) {}
 
   [[noreturn]] void fail(int line, const std::string& key, const std::string& message) const {
     std::string where = source_ + ":" + std::to_string(line) + ": ";
     throw InputError(where + (key.empty() ? "" : key + ": ") + message);
   }
-  [[noreturn]] void fail(const YAML::Node& node, const std::string& key, const std::string& message) const {
+  [[noreturn]] void fail(const YAML::Node& node, const std::string& key,
+                         const std::string& message) const {
     fail(line_of(node), key, message);
   }
 
   std::string shown(const YAML::Node& node) const {
-    if (node.IsScalar()) return "'" + node.Scalar() + "'";
+    if (node.IsScalar()) {
+      std::string quoted(1, '\'');  // built in place: GCC 12 warns falsely (-Wrestrict) on "'" + s
+      quoted += escape_for_message(node.Scalar());
+      quoted += '\'';
+      return quoted;
+    }
     if (node.IsSequence()) return "a list";
     if (node.IsMap()) return "a mapping";
     return "nothing";
   }
 
   /// Checks a mapping's keys: each known, each once, and applicable (allowed).
-  void check_keys(const YAML::Node& map, const std::string& path, const std::vector<std::string>& allowed,
-                  const std::vector<std::string>& known, const std::string& why_not) const {
+  void check_keys(const YAML::Node& map, const std::string& path,
+                  const std::vector<std::string>& allowed, const std::vector<std::string>& known,
+                  const std::string& why_not) const {
     std::set<std::string> seen;
     for (auto it = map.begin(); it != map.end(); ++it) {
       const YAML::Node key = it->first;
@@ -84,8 +96,8 @@ class Reader {
         // A key of another algorithm: kept so that one job can switch `algorithm:` and
         // compare, but never silently.
         if (warnings_)
-          warnings_->push_back(source_ + ":" + std::to_string(line_of(key)) + ": " + full + ": ignored, " +
-                               why_not_for(k, why_not));
+          warnings_->push_back(source_ + ":" + std::to_string(line_of(key)) + ": " + full +
+                               ": ignored, " + why_not_for(k, why_not));
         continue;
       }
       std::string best;
@@ -106,15 +118,40 @@ class Reader {
       return "it applies only to algorithm fixed_gain and this axis uses " + algorithm;
     if (std::find(traditional_keys.begin(), traditional_keys.end(), key) != traditional_keys.end())
       return "it applies only to algorithm traditional and this axis uses " + algorithm;
-    return "it applies only to the Kalman-filter algorithms (adaptive, fixed_gain, kalman) and this axis uses " + algorithm;
+    return "it applies only to the Kalman-filter algorithms (adaptive, fixed_gain, kalman) and "
+           "this axis uses " +
+           algorithm;
+  }
+
+  /// A quoted scalar ("500", '0.1') is text, never a number or a boolean.
+  void require_plain(const YAML::Node& node, const std::string& key, const char* expected) const {
+    if (node.IsScalar() && node.Tag() == "!")
+      fail(node, key,
+           "got the quoted text '" + escape_for_message(node.Scalar()) + "', expected " + expected +
+               " without quotes");
   }
 
   double number(const YAML::Node& node, const std::string& key) const {
     if (!node.IsScalar()) fail(node, key, "got " + shown(node) + ", expected a number");
+    require_plain(node, key, "a number");
     auto v = parse_number(node.Scalar());
     if (!v) fail(node, key, "'" + node.Scalar() + "' is not a number, expected a number");
-    if (!std::isfinite(*v)) fail(node, key, "'" + node.Scalar() + "' is not finite, expected a finite number");
+    if (!std::isfinite(*v))
+      fail(node, key, "'" + node.Scalar() + "' is not finite, expected a finite number");
     return *v;
+  }
+
+  /// A value whose range the library checks (one source of truth): `check(v)` throws
+  /// ilc::InvalidArgument, which comes back prefixed with the file, the line and the key path.
+  template <class Check>
+  double library_checked(const YAML::Node& node, const std::string& key, Check&& check) const {
+    const double v = number(node, key);
+    try {
+      check(v);
+    } catch (const ilc::InvalidArgument& e) {
+      fail(node, key, "value " + node.Scalar() + " is out of range (" + e.what() + ")");
+    }
+    return v;
   }
 
   double number_in(const YAML::Node& node, const std::string& key, double lo, bool lo_open,
@@ -127,17 +164,20 @@ class Reader {
 
   long long integer(const YAML::Node& node, const std::string& key) const {
     if (!node.IsScalar()) fail(node, key, "got " + shown(node) + ", expected an integer");
+    require_plain(node, key, "an integer");
     auto v = parse_integer(node.Scalar());
     if (!v) fail(node, key, "'" + node.Scalar() + "' is not an integer, expected an integer");
     return *v;
   }
 
   std::string text(const YAML::Node& node, const std::string& key) const {
-    if (!node.IsScalar() || node.Scalar().empty()) fail(node, key, "got " + shown(node) + ", expected a text value");
+    if (!node.IsScalar() || node.Scalar().empty())
+      fail(node, key, "got " + shown(node) + ", expected a text value");
     return node.Scalar();
   }
 
   bool boolean(const YAML::Node& node, const std::string& key) const {
+    require_plain(node, key, "true or false");
     if (node.IsScalar()) {
       const std::string& s = node.Scalar();
       if (s == "true" || s == "yes" || s == "on") return true;
@@ -148,14 +188,18 @@ class Reader {
 
   std::vector<double> numbers(const YAML::Node& node, const std::string& key) const {
     if (!node.IsSequence() || node.size() == 0)
-      fail(node, key, "got " + shown(node) + ", expected a non-empty list of numbers like [1.0, -0.9]");
+      fail(node, key,
+           "got " + shown(node) + ", expected a non-empty list of numbers like [1.0, -0.9]");
     std::vector<double> out;
-    for (std::size_t i = 0; i < node.size(); ++i) out.push_back(number(node[i], key + "[" + std::to_string(i) + "]"));
+    for (std::size_t i = 0; i < node.size(); ++i)
+      out.push_back(number(node[i], key + "[" + std::to_string(i) + "]"));
     return out;
   }
 
-  void require_map(const YAML::Node& node, const std::string& key, const std::string& example) const {
-    if (!node.IsMap()) fail(node, key, "got " + shown(node) + ", expected a mapping like " + example);
+  void require_map(const YAML::Node& node, const std::string& key,
+                   const std::string& example) const {
+    if (!node.IsMap())
+      fail(node, key, "got " + shown(node) + ", expected a mapping like " + example);
   }
 
   FilterSpec filter(const YAML::Node& node, const std::string& key) const {
@@ -163,11 +207,18 @@ class Reader {
     check_keys(node, key, filter_keys, filter_keys, "");
     FilterSpec f;
     if (!node["order"]) fail(node, key, "missing key 'order', expected the Butterworth order 1..8");
-    if (!node["cutoff"]) fail(node, key, "missing key 'cutoff', expected a fraction of Nyquist in (0, 1)");
-    long long order = integer(node["order"], key + ".order");
-    if (order < 1 || order > 8) fail(node["order"], key + ".order", "value " + node["order"].Scalar() + " is out of range, expected an integer 1..8");
+    if (!node["cutoff"])
+      fail(node, key, "missing key 'cutoff', expected a fraction of Nyquist in (0, 1)");
+    const long long order = integer(node["order"], key + ".order");
+    try {
+      ilc::butterworth(static_cast<int>(std::clamp<long long>(order, -1, 1000)), 0.5);
+    } catch (const ilc::InvalidArgument& e) {
+      fail(node["order"], key + ".order",
+           "value " + node["order"].Scalar() + " is out of range (" + e.what() + ")");
+    }
     f.order = static_cast<int>(order);
-    f.cutoff = number_in(node["cutoff"], key + ".cutoff", 0.0, true, 1.0, true, "a fraction of Nyquist in (0, 1)");
+    f.cutoff =
+        library_checked(node["cutoff"], key + ".cutoff", [](double c) { ilc::butterworth(2, c); });
     return f;
   }
 
@@ -182,7 +233,8 @@ AlgorithmKind parse_algorithm(const Reader& r, const YAML::Node& node, const std
   if (s == "fixed_gain") return AlgorithmKind::fixed_gain;
   if (s == "kalman") return AlgorithmKind::kalman;
   if (s == "traditional") return AlgorithmKind::traditional;
-  r.fail(node, key, "unknown algorithm '" + s + "', expected adaptive, fixed_gain, kalman or traditional");
+  r.fail(node, key,
+         "unknown algorithm '" + s + "', expected adaptive, fixed_gain, kalman or traditional");
 }
 
 ilc::Backend parse_backend(const Reader& r, const YAML::Node& node, const std::string& key) {
@@ -193,21 +245,60 @@ ilc::Backend parse_backend(const Reader& r, const YAML::Node& node, const std::s
   r.fail(node, key, "unknown backend '" + s + "', expected auto, dense or structured");
 }
 
-bool valid_name(const std::string& s) {
-  if (s.empty() || s == "time") return false;
-  return std::all_of(s.begin(), s.end(), [](char c) {
-    return c != ',' && c != '"' && c != '\'' && c != ' ' && c != '\t' && static_cast<unsigned char>(c) >= 0x20;
-  });
+/// Why an axis name cannot be a CSV column header (the tool must read its own files back), or
+/// empty when it can.
+std::string bad_name(const std::string& s) {
+  if (s.empty()) return "is empty";
+  if (s == "time") return "is 'time', the name of the optional time column";
+  if (parse_number(s)) return "reads as a number, and a header of numbers is taken for a data row";
+  if (s.find("\xEF\xBB\xBF") != std::string::npos) return "holds a byte order mark";
+  for (char c : s) {
+    const auto b = static_cast<unsigned char>(c);
+    if (b < 0x20 || b == 0x7f) return "holds a control character";
+    if (c == ',') return "holds a comma, the CSV separator";
+    if (c == '"' || c == '\'') return "holds a quote";
+    if (c == ' ') return "holds a space (header fields are trimmed)";
+  }
+  return {};
+}
+
+/// The poles of G(q) = B(q^-1) / A(q^-1): the roots of a0 z^m + a1 z^(m-1) + ... + am, as the
+/// eigenvalues of its companion matrix.
+Eigen::VectorXcd model_poles(const std::vector<double>& den) {
+  std::size_t m = den.size() - 1;
+  while (m > 0 && den[m] == 0.0) --m;  // trailing zeros: poles at 0
+  Eigen::MatrixXd C =
+      Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(m), static_cast<Eigen::Index>(m));
+  for (std::size_t j = 0; j < m; ++j) C(0, static_cast<Eigen::Index>(j)) = -den[j + 1] / den[0];
+  for (std::size_t i = 1; i < m; ++i)
+    C(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(i - 1)) = 1.0;
+  Eigen::VectorXcd poles =
+      m ? Eigen::VectorXcd(Eigen::EigenSolver<Eigen::MatrixXd>(C, false).eigenvalues())
+        : Eigen::VectorXcd();
+  const auto zeros = static_cast<Eigen::Index>(den.size() - 1 - m);
+  Eigen::VectorXcd all(poles.size() + zeros);
+  all << poles, Eigen::VectorXcd::Zero(zeros);
+  return all;
+}
+
+std::string format_complex(std::complex<double> z) {
+  if (z.imag() == 0.0) return format_number(z.real());
+  return format_number(z.real()) + (z.imag() < 0 ? "-" : "+") + format_number(std::abs(z.imag())) +
+         "i";
 }
 
 }  // namespace
 
 std::string_view to_string(AlgorithmKind kind) {
   switch (kind) {
-    case AlgorithmKind::adaptive: return "adaptive";
-    case AlgorithmKind::fixed_gain: return "fixed_gain";
-    case AlgorithmKind::kalman: return "kalman";
-    case AlgorithmKind::traditional: return "traditional";
+    case AlgorithmKind::adaptive:
+      return "adaptive";
+    case AlgorithmKind::fixed_gain:
+      return "fixed_gain";
+    case AlgorithmKind::kalman:
+      return "kalman";
+    case AlgorithmKind::traditional:
+      return "traditional";
   }
   return "?";
 }
@@ -218,121 +309,226 @@ std::vector<std::string> Job::axis_names() const {
   return out;
 }
 
-Job parse_job(const std::string& yaml_text, const std::string& source) {
-  Job job;
-  Reader r(source, &job.warnings);
-  YAML::Node root;
-  try {
-    root = YAML::Load(yaml_text);
-  } catch (const YAML::Exception& e) {
-    throw InputError(source + ":" + std::to_string(e.mark.line + 1) + ":" + std::to_string(e.mark.column + 1) +
-                     ": YAML syntax error: " + e.msg);
-  }
-  if (!root.IsDefined() || root.IsNull())
-    throw InputError(source + ":1: empty job file, expected a mapping with keys samples, axes");
-  if (!root.IsMap()) r.fail(root, "", "got " + r.shown(root) + ", expected a mapping with keys samples, axes");
-  r.check_keys(root, "", top_keys, top_keys, "");
+namespace {
 
-  job.source = source;
-  if (!root["samples"]) r.fail(root, "samples", "missing key, expected the number of samples per trial (an integer >= 2)");
+/// The one document of a job file (a second document is an error: its keys would be lost).
+YAML::Node load_document(const std::string& yaml_text, const std::string& source) {
+  std::vector<YAML::Node> docs;
+  try {
+    docs = YAML::LoadAll(yaml_text);
+  } catch (const YAML::Exception& e) {
+    throw InputError(source + ":" + std::to_string(e.mark.line + 1) + ":" +
+                     std::to_string(e.mark.column + 1) +
+                     ": YAML syntax error: " + escape_for_message(e.msg));
+  }
+  if (docs.size() > 1)
+    throw InputError(source + ":" + std::to_string(std::max(1, docs[1].Mark().line + 1)) +
+                     ": a second YAML document, expected one job per file (remove the '---' line)");
+  return docs.empty() ? YAML::Node() : docs.front();
+}
+
+/// The top-level keys: samples, sample_time, time_column (axes are parsed by parse_axis).
+/// Returns the default of diverge_after for the axes.
+int parse_top_level(const Reader& r, const YAML::Node& root, Job& job) {
+  if (!root["samples"])
+    r.fail(root, "samples",
+           "missing key, expected the number of samples per trial (an integer >= 2)");
   {
     const YAML::Node s = root["samples"];
     long long n = r.integer(s, "samples");
-    if (n < 2) r.fail(s, "samples", "value " + s.Scalar() + " is out of range, expected an integer >= 2");
-    if (n > 100'000'000) r.fail(s, "samples", "value " + s.Scalar() + " is out of range, expected at most 100000000");
+    if (n < 2)
+      r.fail(s, "samples", "value " + s.Scalar() + " is out of range, expected an integer >= 2");
+    if (n > 100'000'000)
+      r.fail(s, "samples", "value " + s.Scalar() + " is out of range, expected at most 100000000");
     job.samples = static_cast<long>(n);
   }
   if (root["sample_time"])
-    job.sample_time = r.number_in(root["sample_time"], "sample_time", 0.0, true, HUGE_VAL, false, "a time in seconds > 0");
+    job.sample_time = r.number_in(root["sample_time"], "sample_time", 0.0, true, HUGE_VAL, false,
+                                  "a time in seconds > 0");
   if (root["time_column"]) {
     job.time_column = r.boolean(root["time_column"], "time_column");
     if (job.time_column && !job.sample_time)
-      r.fail(root["time_column"], "time_column", "needs sample_time, expected sample_time to be given too");
+      r.fail(root["time_column"], "time_column",
+             "needs sample_time, expected sample_time to be given too");
   }
   int diverge_default = 3;
   if (root["diverge_after"]) {
     long long d = r.integer(root["diverge_after"], "diverge_after");
-    if (d < 1 || d > 1'000'000) r.fail(root["diverge_after"], "diverge_after", "value " + root["diverge_after"].Scalar() + " is out of range, expected an integer >= 1");
+    if (d < 1 || d > 1'000'000)
+      r.fail(
+          root["diverge_after"], "diverge_after",
+          "value " + root["diverge_after"].Scalar() + " is out of range, expected an integer >= 1");
     diverge_default = static_cast<int>(d);
   }
+  return diverge_default;
+}
+
+/// G(q) of a Kalman-family axis: num, den, and a stable model (poles inside the unit circle).
+void parse_model(const Reader& r, const YAML::Node& ax, const std::string& path, AxisSpec& a) {
+  const std::string mk = path + ".model";
+  if (!ax["model"])
+    r.fail(ax, mk,
+           "missing key 'model', expected G(q) as {num: [...], den: [...]} in powers of q^-1");
+  const YAML::Node m = ax["model"];
+  r.require_map(m, mk, "{num: [0.0, 0.1], den: [1.0, -0.9]}");
+  r.check_keys(m, mk, model_keys, model_keys, "");
+  if (!m["num"])
+    r.fail(m, mk + ".num", "missing key, expected the numerator coefficients in powers of q^-1");
+  a.num = r.numbers(m["num"], mk + ".num");
+  if (m["den"])
+    a.den = r.numbers(m["den"], mk + ".den");
+  else
+    a.den = {1.0};
+  if (a.den[0] == 0.0) r.fail(m["den"], mk + ".den", "leading coefficient 0, expected den[0] != 0");
+  if (std::all_of(a.num.begin(), a.num.end(), [](double c) { return c == 0.0; }))
+    r.fail(m["num"], mk + ".num",
+           "all coefficients are 0, expected a model with a nonzero numerator");
+  // An unstable model makes the lifted G (and every u_{k+1}) overflow.
+  const Eigen::VectorXcd poles = model_poles(a.den);
+  for (Eigen::Index i = 0; i < poles.size(); ++i)
+    if (!(std::abs(poles[i]) < 1.0))
+      r.fail(m["den"], mk + ".den",
+             "pole " + format_complex(poles[i]) + " (|pole| " + format_number(std::abs(poles[i])) +
+                 ") is on or outside the unit circle, expected a stable model (every pole inside "
+                 "|q| < 1)");
+}
+
+AxisSpec parse_axis(const Reader& r, const YAML::Node& ax, std::size_t i, const Job& job,
+                    int diverge_default) {
+  std::vector<std::string> all_axis_keys = common_axis_keys;
+  for (const auto* v : {&kalman_keys, &fixed_keys, &traditional_keys})
+    all_axis_keys.insert(all_axis_keys.end(), v->begin(), v->end());
+  const std::string path = "axes[" + std::to_string(i) + "]";
+  r.require_map(ax, path, "{name: joint1, model: {num: [0, 0.1], den: [1, -0.9]}}");
+  AxisSpec a;
+  a.line = line_of(ax);
+  a.diverge_after = diverge_default;
+  if (!ax["name"]) r.fail(ax, path, "missing key 'name', expected the axis name (its CSV column)");
+  if (ax["name"].IsScalar() && ax["name"].Scalar().empty())
+    r.fail(ax["name"], path + ".name",
+           "'' is not a valid column name (it is empty), expected a name");
+  a.name = r.text(ax["name"], path + ".name");
+  if (const std::string why = bad_name(a.name); !why.empty())
+    r.fail(ax["name"], path + ".name",
+           "'" + escape_for_message(a.name) + "' is not a valid column name (it " + why +
+               "), expected a name without commas, quotes or spaces, other than 'time'");
+  for (const auto& other : job.axes)
+    if (other.name == a.name)
+      r.fail(ax["name"], path + ".name",
+             "axis name '" + a.name + "' used twice, expected unique names");
+  a.label = path + " (" + a.name + ")";
+  if (ax["algorithm"]) a.algorithm = parse_algorithm(r, ax["algorithm"], path + ".algorithm");
+
+  std::vector<std::string> allowed = common_axis_keys;
+  const bool kalman_family = a.algorithm != AlgorithmKind::traditional;
+  if (kalman_family) allowed.insert(allowed.end(), kalman_keys.begin(), kalman_keys.end());
+  if (a.algorithm == AlgorithmKind::fixed_gain)
+    allowed.insert(allowed.end(), fixed_keys.begin(), fixed_keys.end());
+  if (!kalman_family)
+    allowed.insert(allowed.end(), traditional_keys.begin(), traditional_keys.end());
+  r.check_keys(ax, path, allowed, all_axis_keys, std::string(to_string(a.algorithm)));
+  for (auto it = ax.begin(); it != ax.end(); ++it)
+    a.key_lines[it->first.Scalar()] = line_of(it->first);
+
+  if (ax["reference"]) a.reference = r.text(ax["reference"], path + ".reference");
+  if (kalman_family) {
+    parse_model(r, ax, path, a);
+    // Each range is the library's (KalmanOptions::validate, LqWeights::validate).
+    auto kalman = [](auto set) {
+      return [set](double v) {
+        ilc::KalmanOptions o;
+        set(o, v);
+        o.validate();
+      };
+    };
+    auto weights = [](auto set) {
+      return [set](double v) {
+        ilc::LqWeights w;
+        set(w, v);
+        w.validate(2);
+      };
+    };
+    if (ax["zeta"])
+      a.zeta = r.library_checked(ax["zeta"], path + ".zeta",
+                                 weights([](ilc::LqWeights& w, double v) { w.zeta = v; }));
+    if (ax["weight_filter"])
+      a.weight_filter = r.filter(ax["weight_filter"], path + ".weight_filter");
+    if (ax["p0"])
+      a.p0 = r.library_checked(ax["p0"], path + ".p0",
+                               kalman([](ilc::KalmanOptions& o, double v) { o.p0 = v; }));
+    if (ax["r_n"])
+      a.r_n = r.library_checked(ax["r_n"], path + ".r_n",
+                                kalman([](ilc::KalmanOptions& o, double v) { o.r_n = v; }));
+    if (ax["r_delta_d"])
+      a.r_delta_d =
+          r.library_checked(ax["r_delta_d"], path + ".r_delta_d",
+                            kalman([](ilc::KalmanOptions& o, double v) { o.r_delta_d = v; }));
+    if (ax["delta_g"])
+      a.delta_g = r.library_checked(ax["delta_g"], path + ".delta_g",
+                                    weights([](ilc::LqWeights& w, double v) { w.delta_g = v; }));
+    if (ax["kappa"] && a.algorithm == AlgorithmKind::fixed_gain)
+      a.kappa = r.library_checked(ax["kappa"], path + ".kappa",
+                                  kalman([](ilc::KalmanOptions& o, double v) {
+                                    o.rule = ilc::GainRule::fixed;
+                                    o.kappa = v;
+                                  }));
+    if (ax["backend"]) a.backend = parse_backend(r, ax["backend"], path + ".backend");
+  } else {
+    if (ax["q_filter"]) a.q_filter = r.filter(ax["q_filter"], path + ".q_filter");
+    const std::string lk = path + ".l_filter";
+    if (!ax["l_filter"])
+      r.fail(ax, lk,
+             "missing key 'l_filter', expected {gain: 0.9, shift: 4} for algorithm traditional");
+    const YAML::Node l = ax["l_filter"];
+    r.require_map(l, lk, "{gain: 0.9, shift: 4}");
+    r.check_keys(l, lk, l_filter_keys, l_filter_keys, "");
+    if (!l["gain"]) r.fail(l, lk + ".gain", "missing key, expected the learning gain");
+    a.l_gain = r.number(l["gain"], lk + ".gain");
+    if (l["shift"]) {
+      long long s = r.integer(l["shift"], lk + ".shift");
+      if (s <= -job.samples || s >= job.samples)
+        r.fail(l["shift"], lk + ".shift",
+               "value " + l["shift"].Scalar() + " is out of range, expected |shift| < samples (" +
+                   std::to_string(job.samples) + ")");
+      a.l_shift = static_cast<int>(s);
+    }
+  }
+  if (ax["u_max"])
+    a.u_max =
+        r.number_in(ax["u_max"], path + ".u_max", 0.0, true, HUGE_VAL, false, "a bound > 0 on |u|");
+  if (ax["du_max"])
+    a.du_max = r.number_in(ax["du_max"], path + ".du_max", 0.0, true, HUGE_VAL, false,
+                           "a bound > 0 on the change of u between trials");
+  if (ax["diverge_after"]) {
+    long long d = r.integer(ax["diverge_after"], path + ".diverge_after");
+    if (d < 1 || d > 1'000'000)
+      r.fail(
+          ax["diverge_after"], path + ".diverge_after",
+          "value " + ax["diverge_after"].Scalar() + " is out of range, expected an integer >= 1");
+    a.diverge_after = static_cast<int>(d);
+  }
+  return a;
+}
+
+}  // namespace
+
+Job parse_job(const std::string& yaml_text, const std::string& source) {
+  Job job;
+  Reader r(source, &job.warnings);
+  const YAML::Node root = load_document(yaml_text, source);
+  if (!root.IsDefined() || root.IsNull())
+    throw InputError(source + ":1: empty job file, expected a mapping with keys samples, axes");
+  if (!root.IsMap())
+    r.fail(root, "", "got " + r.shown(root) + ", expected a mapping with keys samples, axes");
+  r.check_keys(root, "", top_keys, top_keys, "");
+  job.source = source;
+  const int diverge_default = parse_top_level(r, root, job);
   if (!root["axes"]) r.fail(root, "axes", "missing key, expected a list of axes");
   const YAML::Node axes = root["axes"];
-  if (!axes.IsSequence() || axes.size() == 0) r.fail(axes, "axes", "got " + r.shown(axes) + ", expected a non-empty list of axes");
-
-  std::vector<std::string> all_axis_keys = common_axis_keys;
-  for (const auto* v : {&kalman_keys, &fixed_keys, &traditional_keys}) all_axis_keys.insert(all_axis_keys.end(), v->begin(), v->end());
-
-  for (std::size_t i = 0; i < axes.size(); ++i) {
-    const YAML::Node ax = axes[i];
-    const std::string path = "axes[" + std::to_string(i) + "]";
-    r.require_map(ax, path, "{name: joint1, model: {num: [0, 0.1], den: [1, -0.9]}}");
-    AxisSpec a;
-    a.line = line_of(ax);
-    a.diverge_after = diverge_default;
-    if (!ax["name"]) r.fail(ax, path, "missing key 'name', expected the axis name (its CSV column)");
-    a.name = r.text(ax["name"], path + ".name");
-    if (!valid_name(a.name))
-      r.fail(ax["name"], path + ".name", "'" + a.name + "' is not a valid column name, expected a name without commas, quotes or spaces, other than 'time'");
-    for (const auto& other : job.axes)
-      if (other.name == a.name) r.fail(ax["name"], path + ".name", "axis name '" + a.name + "' used twice, expected unique names");
-    a.label = path + " (" + a.name + ")";
-    if (ax["algorithm"]) a.algorithm = parse_algorithm(r, ax["algorithm"], path + ".algorithm");
-
-    std::vector<std::string> allowed = common_axis_keys;
-    const bool kalman_family = a.algorithm != AlgorithmKind::traditional;
-    if (kalman_family) allowed.insert(allowed.end(), kalman_keys.begin(), kalman_keys.end());
-    if (a.algorithm == AlgorithmKind::fixed_gain) allowed.insert(allowed.end(), fixed_keys.begin(), fixed_keys.end());
-    if (!kalman_family) allowed.insert(allowed.end(), traditional_keys.begin(), traditional_keys.end());
-    r.check_keys(ax, path, allowed, all_axis_keys, std::string(to_string(a.algorithm)));
-    for (auto it = ax.begin(); it != ax.end(); ++it) a.key_lines[it->first.Scalar()] = line_of(it->first);
-
-    if (ax["reference"]) a.reference = r.text(ax["reference"], path + ".reference");
-    if (kalman_family) {
-      const std::string mk = path + ".model";
-      if (!ax["model"]) r.fail(ax, mk, "missing key 'model', expected G(q) as {num: [...], den: [...]} in powers of q^-1");
-      const YAML::Node m = ax["model"];
-      r.require_map(m, mk, "{num: [0.0, 0.1], den: [1.0, -0.9]}");
-      r.check_keys(m, mk, model_keys, model_keys, "");
-      if (!m["num"]) r.fail(m, mk + ".num", "missing key, expected the numerator coefficients in powers of q^-1");
-      a.num = r.numbers(m["num"], mk + ".num");
-      if (m["den"]) a.den = r.numbers(m["den"], mk + ".den");
-      else a.den = {1.0};
-      if (a.den[0] == 0.0) r.fail(m["den"], mk + ".den", "leading coefficient 0, expected den[0] != 0");
-      if (std::all_of(a.num.begin(), a.num.end(), [](double c) { return c == 0.0; }))
-        r.fail(m["num"], mk + ".num", "all coefficients are 0, expected a model with a nonzero numerator");
-      if (ax["zeta"]) a.zeta = r.number_in(ax["zeta"], path + ".zeta", 0.0, true, HUGE_VAL, false, "> 0");
-      if (ax["weight_filter"]) a.weight_filter = r.filter(ax["weight_filter"], path + ".weight_filter");
-      if (ax["p0"]) a.p0 = r.number_in(ax["p0"], path + ".p0", 0.0, true, HUGE_VAL, false, "a variance > 0");
-      if (ax["r_n"]) a.r_n = r.number_in(ax["r_n"], path + ".r_n", 0.0, true, HUGE_VAL, false, "a variance > 0");
-      if (ax["r_delta_d"]) a.r_delta_d = r.number_in(ax["r_delta_d"], path + ".r_delta_d", 0.0, false, HUGE_VAL, false, "a variance >= 0");
-      if (ax["delta_g"]) a.delta_g = r.number_in(ax["delta_g"], path + ".delta_g", 0.0, false, HUGE_VAL, false, ">= 0");
-      if (ax["kappa"] && a.algorithm == AlgorithmKind::fixed_gain) a.kappa = r.number_in(ax["kappa"], path + ".kappa", 0.0, true, 1.0, false, "a gain in (0, 1]");
-      if (ax["backend"]) a.backend = parse_backend(r, ax["backend"], path + ".backend");
-    } else {
-      if (ax["q_filter"]) a.q_filter = r.filter(ax["q_filter"], path + ".q_filter");
-      const std::string lk = path + ".l_filter";
-      if (!ax["l_filter"]) r.fail(ax, lk, "missing key 'l_filter', expected {gain: 0.9, shift: 4} for algorithm traditional");
-      const YAML::Node l = ax["l_filter"];
-      r.require_map(l, lk, "{gain: 0.9, shift: 4}");
-      r.check_keys(l, lk, l_filter_keys, l_filter_keys, "");
-      if (!l["gain"]) r.fail(l, lk + ".gain", "missing key, expected the learning gain");
-      a.l_gain = r.number(l["gain"], lk + ".gain");
-      if (l["shift"]) {
-        long long s = r.integer(l["shift"], lk + ".shift");
-        if (s <= -job.samples || s >= job.samples)
-          r.fail(l["shift"], lk + ".shift", "value " + l["shift"].Scalar() + " is out of range, expected |shift| < samples (" + std::to_string(job.samples) + ")");
-        a.l_shift = static_cast<int>(s);
-      }
-    }
-    if (ax["u_max"]) a.u_max = r.number_in(ax["u_max"], path + ".u_max", 0.0, true, HUGE_VAL, false, "a bound > 0 on |u|");
-    if (ax["du_max"]) a.du_max = r.number_in(ax["du_max"], path + ".du_max", 0.0, true, HUGE_VAL, false, "a bound > 0 on the change of u between trials");
-    if (ax["diverge_after"]) {
-      long long d = r.integer(ax["diverge_after"], path + ".diverge_after");
-      if (d < 1 || d > 1'000'000) r.fail(ax["diverge_after"], path + ".diverge_after", "value " + ax["diverge_after"].Scalar() + " is out of range, expected an integer >= 1");
-      a.diverge_after = static_cast<int>(d);
-    }
-    job.axes.push_back(std::move(a));
-  }
+  if (!axes.IsSequence() || axes.size() == 0)
+    r.fail(axes, "axes", "got " + r.shown(axes) + ", expected a non-empty list of axes");
+  for (std::size_t i = 0; i < axes.size(); ++i)
+    job.axes.push_back(parse_axis(r, axes[i], i, job, diverge_default));
   return job;
 }
 
@@ -340,9 +536,10 @@ std::unique_ptr<ilc::LearningAlgorithm> make_algorithm(const Job& job, const Axi
   const Eigen::Index n = job.samples;
   try {
     if (a.algorithm == AlgorithmKind::traditional) {
-      ilc::SignalOperatorPtr Q = a.q_filter
-                                     ? ilc::zero_phase_filter(ilc::butterworth(a.q_filter->order, a.q_filter->cutoff), n)
-                                     : ilc::shifted_filter(1.0, 0, n);
+      ilc::SignalOperatorPtr Q =
+          a.q_filter
+              ? ilc::zero_phase_filter(ilc::butterworth(a.q_filter->order, a.q_filter->cutoff), n)
+              : ilc::shifted_filter(1.0, 0, n);
       ilc::SignalOperatorPtr L = ilc::shifted_filter(a.l_gain, a.l_shift, n);
       return std::make_unique<ilc::TraditionalIlc>(std::move(Q), std::move(L));
     }
@@ -352,9 +549,9 @@ std::unique_ptr<ilc::LearningAlgorithm> make_algorithm(const Job& job, const Axi
     if (a.weight_filter) w.H = ilc::butterworth(a.weight_filter->order, a.weight_filter->cutoff);
     w.delta_g = a.delta_g;
     ilc::KalmanOptions o;
-    o.rule = a.algorithm == AlgorithmKind::adaptive ? ilc::GainRule::adaptive
+    o.rule = a.algorithm == AlgorithmKind::adaptive     ? ilc::GainRule::adaptive
              : a.algorithm == AlgorithmKind::fixed_gain ? ilc::GainRule::fixed
-                                                         : ilc::GainRule::kalman;
+                                                        : ilc::GainRule::kalman;
     o.p0 = a.p0;
     o.r_n = a.r_n;
     o.r_delta_d = a.r_delta_d;
@@ -364,9 +561,11 @@ std::unique_ptr<ilc::LearningAlgorithm> make_algorithm(const Job& job, const Axi
   } catch (const ilc::InvalidArgument& e) {
     throw InputError(job.source + ":" + std::to_string(a.line) + ": " + a.label + ": " + e.what());
   } catch (const std::bad_alloc&) {
-    throw Failure(job.source + ":" + std::to_string(a.line) + ": " + a.label + ": out of memory building the design for " +
-                  std::to_string(n) + " samples" +
-                  (a.backend == ilc::Backend::dense ? " (backend dense forms n x n matrices; use backend: auto)" : ""));
+    throw Failure(job.source + ":" + std::to_string(a.line) + ": " + a.label +
+                  ": out of memory building the design for " + std::to_string(n) + " samples" +
+                  (a.backend == ilc::Backend::dense
+                       ? " (backend dense forms n x n matrices; use backend: auto)"
+                       : ""));
   }
 }
 

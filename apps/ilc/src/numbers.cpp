@@ -3,25 +3,36 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <ilc/types.hpp>
 #include <system_error>
 
 namespace ilc::app {
+namespace {
+
+/// Removes one optional leading '+'. Returns false when what follows cannot start a number by
+/// itself: empty, a second sign ("+-1", "++1") or a space.
+bool strip_plus(std::string_view& text) {
+  if (!text.empty() && text.front() == '+') {
+    text.remove_prefix(1);
+    if (!text.empty() && text.front() == '-') return false;
+  }
+  return !text.empty() && text.front() != '+' && text.front() != ' ';
+}
+
+}  // namespace
 
 void append_number(std::string& out, double v) {
+  // The CSV writer's hot path (millions of values): the same std::to_chars shortest form as
+  // ilc::format_value, without a temporary string per value.
   char buf[32];
   auto res = std::to_chars(buf, buf + sizeof buf, v);
   out.append(buf, res.ptr);
 }
 
-std::string format_number(double v) {
-  std::string s;
-  append_number(s, v);
-  return s;
-}
+std::string format_number(double v) { return ilc::format_value(v); }
 
 std::optional<double> parse_number(std::string_view text) {
-  if (!text.empty() && text.front() == '+') text.remove_prefix(1);
-  if (text.empty() || text.front() == '+' || text.front() == ' ') return std::nullopt;
+  if (!strip_plus(text)) return std::nullopt;
   double v = 0.0;
   auto res = std::from_chars(text.data(), text.data() + text.size(), v);
   // Out-of-range values (1e999) come back as result_out_of_range: not a usable number.
@@ -30,10 +41,10 @@ std::optional<double> parse_number(std::string_view text) {
 }
 
 std::optional<long long> parse_integer(std::string_view text) {
-  if (!text.empty() && text.front() == '+') text.remove_prefix(1);
-  if (text.empty() || text.front() == '+') return std::nullopt;
+  if (!strip_plus(text)) return std::nullopt;
   long long v = 0;
-  auto res = std::from_chars(text.data(), text.data() + text.size(), v);
+  // Decimal only (base 10: "0x1" stops at 'x'); out of range is result_out_of_range.
+  auto res = std::from_chars(text.data(), text.data() + text.size(), v, 10);
   if (res.ec != std::errc() || res.ptr != text.data() + text.size()) return std::nullopt;
   return v;
 }
@@ -44,11 +55,21 @@ std::string json_string(std::string_view s) {
   std::string out = "\"";
   for (char c : s) {
     switch (c) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\n': out += "\\n"; break;
-      case '\t': out += "\\t"; break;
-      case '\r': out += "\\r"; break;
+      case '"':
+        out += "\\\"";
+        break;
+      case '\\':
+        out += "\\\\";
+        break;
+      case '\n':
+        out += "\\n";
+        break;
+      case '\t':
+        out += "\\t";
+        break;
+      case '\r':
+        out += "\\r";
+        break;
       default:
         if (static_cast<unsigned char>(c) < 0x20) {
           char buf[8];
@@ -60,6 +81,22 @@ std::string json_string(std::string_view s) {
     }
   }
   out += '"';
+  return out;
+}
+
+std::string escape_for_message(std::string_view s) {
+  std::string out;
+  out.reserve(s.size());
+  for (char c : s) {
+    const auto b = static_cast<unsigned char>(c);
+    if (b < 0x20 || b == 0x7f) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\x%02x", static_cast<unsigned>(b));
+      out += buf;
+    } else {
+      out += c;
+    }
+  }
   return out;
 }
 

@@ -8,18 +8,24 @@
 
 namespace ilc::app {
 
-/// The shortest decimal form that reads back to the same double ("1e-06", "0.1", "-3").
+/// The shortest decimal form that reads back to the same double ("1e-06", "0.1", "-3"): the
+/// library's ilc::format_value, the one formatter of the project.
 std::string format_number(double v);
 /// Appends format_number(v) to out without a temporary string.
 void append_number(std::string& out, double v);
-/// Parses the whole of text (an optional leading '+' allowed) as a double; nullopt when text
-/// is not a number. Non-finite values ("nan", "inf") parse; callers check finiteness.
+/// Parses the whole of text (one optional sign: "+1", "-1"; never "+-1") as a decimal double;
+/// nullopt when text is not a number. Non-finite values ("nan", "inf") parse; callers check
+/// finiteness.
 std::optional<double> parse_number(std::string_view text);
-/// Parses the whole of text as a decimal integer.
+/// Parses the whole of text as a decimal integer (no "0x1", no "1e3"); nullopt when it is not
+/// one or is out of the range of long long.
 std::optional<long long> parse_integer(std::string_view text);
 /// JSON form of a double: format_number for finite values, null otherwise.
 std::string json_number(double v);
 /// A JSON string literal.
 std::string json_string(std::string_view s);
+/// Text from a file or the user made safe for a one-line message: control bytes (NUL, newline,
+/// escape, DEL, ...) become \xNN; everything else is kept.
+std::string escape_for_message(std::string_view s);
 
 }  // namespace ilc::app

@@ -1,10 +1,9 @@
 // Every bad input the tool promises to catch: exit status 2, one line on stderr naming the
 // file and line/column or key, the value and what was expected, and the store unchanged.
 #include <gtest/gtest.h>
+#include <sqlite3.h>
 
 #include "tool.hpp"
-
-#include <sqlite3.h>
 
 namespace ilc::test {
 namespace {
@@ -27,7 +26,8 @@ const char* good_y = "joint1,joint2\n0.1,0.2\n0.3,0.4\n0.5,0.6\n0.7,0.8\n0.9,1.0
 
 struct Case {
   std::string name;
-  std::string command;  // "update" (y.csv = file), "update_applied" (a.csv = file), "init" (job = file), "store" (s.db = file)
+  std::string command;  // "update" (y.csv = file), "update_applied" (a.csv = file), "init" (job =
+                        // file), "store" (s.db = file)
   std::string file;     // the contents of the bad file
   std::string expect;   // a substring of the message
 };
@@ -41,46 +41,84 @@ std::string job_with(const std::string& from, const std::string& to) {
 
 const std::vector<Case>& cases() {
   static const std::vector<Case> c = {
-      {"TooFewRows", "update", "joint1,joint2\n0.1,0.2\n0.3,0.4\n0.5,0.6\n0.7,0.8\n", "y.csv:5:1: 4 data rows, expected 5"},
-      {"TooManyRows", "update", std::string(good_y) + "1,2\n", "y.csv:7:1: more than 5 data rows, expected exactly 5"},
+      {"TooFewRows", "update", "joint1,joint2\n0.1,0.2\n0.3,0.4\n0.5,0.6\n0.7,0.8\n",
+       "y.csv:5:1: 4 data rows, expected 5"},
+      {"TooManyRows", "update", std::string(good_y) + "1,2\n",
+       "y.csv:7:1: more than 5 data rows, expected exactly 5"},
       {"MissingColumn", "update", "joint1\n1\n2\n3\n4\n5\n", "y.csv:1:1: missing column 'joint2'"},
-      {"UnknownColumn", "update", "joint1,joint2,joint3\n1,2,3\n1,2,3\n1,2,3\n1,2,3\n1,2,3\n", "y.csv:1:15: unknown column 'joint3', expected one of the job's axes (joint1, joint2)"},
-      {"DuplicateColumn", "update", "joint1,joint1\n1,2\n1,2\n1,2\n1,2\n1,2\n", "y.csv:1:8: column 'joint1' appears twice"},
-      {"NaN", "update", "joint1,joint2\n0.1,0.2\n0.3,nan\n0.5,0.6\n0.7,0.8\n0.9,1.0\n", "y.csv:3:5: value 'nan' is not finite, expected a finite number"},
-      {"Inf", "update", "joint1,joint2\n0.1,0.2\n0.3,0.4\n-inf,0.6\n0.7,0.8\n0.9,1.0\n", "y.csv:4:1: value '-inf' is not finite"},
-      {"Overflow", "update", "joint1,joint2\n0.1,0.2\n0.3,0.4\n1e999,0.6\n0.7,0.8\n0.9,1.0\n", "y.csv:4:1: value '1e999' is not finite"},
-      {"NonNumeric", "update", "joint1,joint2\n0.1,0.2\n0.3,abc\n0.5,0.6\n0.7,0.8\n0.9,1.0\n", "y.csv:3:5: 'abc' is not a number, expected a decimal number"},
-      {"TrailingGarbage", "update", "joint1,joint2\n0.1,0.2x\n0.3,0.4\n0.5,0.6\n0.7,0.8\n0.9,1.0\n", "y.csv:2:5: '0.2x' is not a number"},
-      {"EmptyField", "update", "joint1,joint2\n0.1,\n0.3,0.4\n0.5,0.6\n0.7,0.8\n0.9,1.0\n", "y.csv:2:5: empty field, expected a number"},
-      {"TooFewFields", "update", "joint1,joint2\n0.1\n0.3,0.4\n0.5,0.6\n0.7,0.8\n0.9,1.0\n", "y.csv:2:4: 1 fields, expected 2 as in the header"},
-      {"TooManyFields", "update", "joint1,joint2\n0.1,0.2,0.3\n0.3,0.4\n0.5,0.6\n0.7,0.8\n0.9,1.0\n", "y.csv:2:9: more than 2 fields"},
-      {"EmptyFile", "update", "", "y.csv:1:1: empty file, expected a header line naming the columns (joint1, joint2)"},
-      {"MissingHeader", "update", "0.1,0.2\n0.3,0.4\n0.5,0.6\n0.7,0.8\n0.9,1.0\n", "y.csv:1:1: missing header: found the number '0.1'"},
-      {"BlankLineInside", "update", "joint1,joint2\n0.1,0.2\n\n0.3,0.4\n0.5,0.6\n0.7,0.8\n0.9,1.0\n", "y.csv:3:1: blank line"},
-      {"BadAppliedFile", "update_applied", "joint1,joint2\n0.1,0.2\n", "a.csv:2:1: 1 data rows, expected 5"},
-      {"MissingMeasuredFile", "update_missing", "", "nope.csv: cannot open (No such file or directory)"},
-      {"UnknownJobKey", "init", job_with("    zeta: 1000", "    zetta: 1000"), "job.yaml:7: axes[0].zetta: unknown key 'zetta' (did you mean 'zeta'?)"},
-      {"UnknownTopKey", "init", job_with("sample_time: 0.01", "sampletime: 0.01"), "job.yaml:2: sampletime: unknown key 'sampletime' (did you mean 'sample_time'?)"},
-      {"NegativeVariance", "init", job_with("r_n: 5.0e-5", "r_n: -5.0e-5"), "job.yaml:9: axes[0].r_n: value -5.0e-5 is out of range, expected a variance > 0"},
-      {"CutoffAboveOne", "init", job_with("cutoff: 0.2", "cutoff: 1.3"), "job.yaml:8: axes[0].weight_filter.cutoff: value 1.3 is out of range, expected a fraction of Nyquist in (0, 1)"},
-      {"CutoffZero", "init", job_with("cutoff: 0.2", "cutoff: 0"), "axes[0].weight_filter.cutoff: value 0 is out of range"},
-      {"TooFewSamples", "init", job_with("samples: 5", "samples: 1"), "job.yaml:1: samples: value 1 is out of range, expected an integer >= 2"},
-      {"SamplesNotInteger", "init", job_with("samples: 5", "samples: five"), "job.yaml:1: samples: 'five' is not an integer"},
-      {"NotANumber", "init", job_with("zeta: 1000", "zeta: lots"), "job.yaml:7: axes[0].zeta: 'lots' is not a number, expected a number"},
-      {"UnknownAlgorithm", "init", job_with("algorithm: adaptive", "algorithm: adaptiv"), "job.yaml:6: axes[0].algorithm: unknown algorithm 'adaptiv', expected adaptive, fixed_gain, kalman or traditional"},
-      {"UnknownBackend", "init", job_with("    zeta: 1000", "    zeta: 1000\n    backend: fast"), "axes[0].backend: unknown backend 'fast', expected auto, dense or structured"},
-      {"MissingModel", "init", job_with("    model: {num: [0.0, 0.1], den: [1.0, -0.9]}\n", ""), "job.yaml:4: axes[0].model: missing key 'model'"},
-      {"DuplicateAxis", "init", job_with("name: joint2", "name: joint1"), "job.yaml:10: axes[1].name: axis name 'joint1' used twice"},
+      {"UnknownColumn", "update", "joint1,joint2,joint3\n1,2,3\n1,2,3\n1,2,3\n1,2,3\n1,2,3\n",
+       "y.csv:1:15: unknown column 'joint3', expected one of the job's axes (joint1, joint2)"},
+      {"DuplicateColumn", "update", "joint1,joint1\n1,2\n1,2\n1,2\n1,2\n1,2\n",
+       "y.csv:1:8: column 'joint1' appears twice"},
+      {"NaN", "update", "joint1,joint2\n0.1,0.2\n0.3,nan\n0.5,0.6\n0.7,0.8\n0.9,1.0\n",
+       "y.csv:3:5: value 'nan' is not finite, expected a finite number"},
+      {"Inf", "update", "joint1,joint2\n0.1,0.2\n0.3,0.4\n-inf,0.6\n0.7,0.8\n0.9,1.0\n",
+       "y.csv:4:1: value '-inf' is not finite"},
+      {"Overflow", "update", "joint1,joint2\n0.1,0.2\n0.3,0.4\n1e999,0.6\n0.7,0.8\n0.9,1.0\n",
+       "y.csv:4:1: value '1e999' is not finite"},
+      {"NonNumeric", "update", "joint1,joint2\n0.1,0.2\n0.3,abc\n0.5,0.6\n0.7,0.8\n0.9,1.0\n",
+       "y.csv:3:5: 'abc' is not a number, expected a decimal number"},
+      {"TrailingGarbage", "update", "joint1,joint2\n0.1,0.2x\n0.3,0.4\n0.5,0.6\n0.7,0.8\n0.9,1.0\n",
+       "y.csv:2:5: '0.2x' is not a number"},
+      {"EmptyField", "update", "joint1,joint2\n0.1,\n0.3,0.4\n0.5,0.6\n0.7,0.8\n0.9,1.0\n",
+       "y.csv:2:5: empty field, expected a number"},
+      {"TooFewFields", "update", "joint1,joint2\n0.1\n0.3,0.4\n0.5,0.6\n0.7,0.8\n0.9,1.0\n",
+       "y.csv:2:4: 1 fields, expected 2 as in the header"},
+      {"TooManyFields", "update",
+       "joint1,joint2\n0.1,0.2,0.3\n0.3,0.4\n0.5,0.6\n0.7,0.8\n0.9,1.0\n",
+       "y.csv:2:9: more than 2 fields"},
+      {"EmptyFile", "update", "",
+       "y.csv:1:1: empty file, expected a header line naming the columns (joint1, joint2)"},
+      {"MissingHeader", "update", "0.1,0.2\n0.3,0.4\n0.5,0.6\n0.7,0.8\n0.9,1.0\n",
+       "y.csv:1:1: missing header: found the number '0.1'"},
+      {"BlankLineInside", "update",
+       "joint1,joint2\n0.1,0.2\n\n0.3,0.4\n0.5,0.6\n0.7,0.8\n0.9,1.0\n", "y.csv:3:1: blank line"},
+      {"BadAppliedFile", "update_applied", "joint1,joint2\n0.1,0.2\n",
+       "a.csv:2:1: 1 data rows, expected 5"},
+      {"MissingMeasuredFile", "update_missing", "",
+       "nope.csv: cannot open (No such file or directory)"},
+      {"UnknownJobKey", "init", job_with("    zeta: 1000", "    zetta: 1000"),
+       "job.yaml:7: axes[0].zetta: unknown key 'zetta' (did you mean 'zeta'?)"},
+      {"UnknownTopKey", "init", job_with("sample_time: 0.01", "sampletime: 0.01"),
+       "job.yaml:2: sampletime: unknown key 'sampletime' (did you mean 'sample_time'?)"},
+      {"NegativeVariance", "init", job_with("r_n: 5.0e-5", "r_n: -5.0e-5"),
+       "job.yaml:9: axes[0].r_n: value -5.0e-5 is out of range (r_n -5e-05 must be a finite "
+       "variance > 0)"},
+      {"CutoffAboveOne", "init", job_with("cutoff: 0.2", "cutoff: 1.3"),
+       "job.yaml:8: axes[0].weight_filter.cutoff: value 1.3 is out of range (Butterworth cutoff "
+       "1.3 must be in (0, 1) as a fraction of Nyquist)"},
+      {"CutoffZero", "init", job_with("cutoff: 0.2", "cutoff: 0"),
+       "axes[0].weight_filter.cutoff: value 0 is out of range"},
+      {"TooFewSamples", "init", job_with("samples: 5", "samples: 1"),
+       "job.yaml:1: samples: value 1 is out of range, expected an integer >= 2"},
+      {"SamplesNotInteger", "init", job_with("samples: 5", "samples: five"),
+       "job.yaml:1: samples: 'five' is not an integer"},
+      {"NotANumber", "init", job_with("zeta: 1000", "zeta: lots"),
+       "job.yaml:7: axes[0].zeta: 'lots' is not a number, expected a number"},
+      {"UnknownAlgorithm", "init", job_with("algorithm: adaptive", "algorithm: adaptiv"),
+       "job.yaml:6: axes[0].algorithm: unknown algorithm 'adaptiv', expected adaptive, fixed_gain, "
+       "kalman or traditional"},
+      {"UnknownBackend", "init", job_with("    zeta: 1000", "    zeta: 1000\n    backend: fast"),
+       "axes[0].backend: unknown backend 'fast', expected auto, dense or structured"},
+      {"MissingModel", "init", job_with("    model: {num: [0.0, 0.1], den: [1.0, -0.9]}\n", ""),
+       "job.yaml:4: axes[0].model: missing key 'model'"},
+      {"DuplicateAxis", "init", job_with("name: joint2", "name: joint1"),
+       "job.yaml:10: axes[1].name: axis name 'joint1' used twice"},
       {"YamlSyntax", "init", "samples: [5\naxes: -\n", "job.yaml:"},
       {"EmptyJob", "init", "", "job.yaml:1: empty job file"},
-      {"MissingReference", "init", job_with("    algorithm: adaptive", "    algorithm: adaptive\n    reference: nothere.csv"), "nothere.csv: cannot open"},
+      {"MissingReference", "init",
+       job_with("    algorithm: adaptive", "    algorithm: adaptive\n    reference: nothere.csv"),
+       "nothere.csv: cannot open"},
       {"NotAStore", "store", "this is not a database, just text\n", "s.db: not an ilc store"},
-      {"OtherSqlite", "store_other", "", "s.db: not an ilc store (an SQLite file without the ilc application id)"},
-      {"NewerSchema", "store_newer", "", "s.db: store schema version 99 was written by a newer ilc, expected version 1 or older"},
+      {"OtherSqlite", "store_other", "",
+       "s.db: not an ilc store (an SQLite file without the ilc application id)"},
+      {"NewerSchema", "store_newer", "",
+       "s.db: store schema version 99 was written by a newer ilc, expected version 1 or older"},
       {"MissingStore", "store_missing", "", "missing.db: no such store"},
       {"MissingOption", "cli_missing_option", "", "--measured is required"},
       {"BadOptionValue", "cli_bad_value", "", "--iteration"},
-      {"OutputDirectoryMissing", "update_outdir", "", "--out nodir/u2.csv: directory nodir does not exist"},
+      {"OutputDirectoryMissing", "update_outdir", "",
+       "--out nodir/u2.csv: directory nodir does not exist"},
   };
   return c;
 }
@@ -92,7 +130,8 @@ class BadInput : public ::testing::TestWithParam<Case> {};
 void sql(const fs::path& db, const std::string& statement) {
   sqlite3* h = nullptr;
   ASSERT_EQ(sqlite3_open(db.c_str(), &h), SQLITE_OK);
-  ASSERT_EQ(sqlite3_exec(h, statement.c_str(), nullptr, nullptr, nullptr), SQLITE_OK) << sqlite3_errmsg(h);
+  ASSERT_EQ(sqlite3_exec(h, statement.c_str(), nullptr, nullptr, nullptr), SQLITE_OK)
+      << sqlite3_errmsg(h);
   sqlite3_close(h);
 }
 
@@ -114,7 +153,8 @@ TEST_P(BadInput, ExitsWithStatus2OneLineAndLeavesTheStoreUnchanged) {
   } else if (c.command == "update_applied") {
     write_text(dir / "y2.csv", "joint1,joint2\n1,2\n1,2\n1,2\n1,2\n1,2\n");
     write_text(dir / "a.csv", c.file);
-    args = {"update", "--store", "s.db", "--measured", "y2.csv", "--applied", "a.csv", "--out", "u2.csv"};
+    args = {"update",    "--store", "s.db",  "--measured", "y2.csv",
+            "--applied", "a.csv",   "--out", "u2.csv"};
   } else if (c.command == "update_missing") {
     args = {"update", "--store", "s.db", "--measured", "nope.csv", "--out", "u2.csv"};
   } else if (c.command == "cli_missing_option") {
@@ -147,7 +187,8 @@ TEST_P(BadInput, ExitsWithStatus2OneLineAndLeavesTheStoreUnchanged) {
 
   r = run_ilc(args, dir.path());
   EXPECT_EQ(r.status, 2) << r.err;
-  EXPECT_NE(r.err.find(c.expect), std::string::npos) << "stderr: " << r.err << "expected: " << c.expect;
+  EXPECT_NE(r.err.find(c.expect), std::string::npos)
+      << "stderr: " << r.err << "expected: " << c.expect;
   EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
   EXPECT_EQ(r.err.rfind("ilc: error: ", 0), 0u) << r.err;
   EXPECT_EQ(fs::exists(store), existed) << "the store must not be created or removed";
@@ -157,19 +198,29 @@ TEST_P(BadInput, ExitsWithStatus2OneLineAndLeavesTheStoreUnchanged) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Table, BadInput, ::testing::ValuesIn(cases()),
-                         [](const ::testing::TestParamInfo<Case>& info) { return info.param.name; });
+                         [](const ::testing::TestParamInfo<Case>& info) {
+                           return info.param.name;
+                         });
 
 TEST(BadInputStore, StoreIsUnchangedByBadInputAfterManyTrials) {
   // The history stays exactly as it was: the next good update records trial 1.
   ScratchDir dir;
   write_text(dir / "job.yaml", good_job);
-  ASSERT_EQ(run_ilc({"init", "job.yaml", "--store", "s.db", "--out", "u0.csv"}, dir.path()).status, 0);
+  ASSERT_EQ(run_ilc({"init", "job.yaml", "--store", "s.db", "--out", "u0.csv"}, dir.path()).status,
+            0);
   write_text(dir / "y.csv", good_y);
-  ASSERT_EQ(run_ilc({"update", "--store", "s.db", "--measured", "y.csv", "--out", "u.csv"}, dir.path()).status, 0);
+  ASSERT_EQ(
+      run_ilc({"update", "--store", "s.db", "--measured", "y.csv", "--out", "u.csv"}, dir.path())
+          .status,
+      0);
   write_text(dir / "bad.csv", "joint1,joint2\n1,2\n");
-  EXPECT_EQ(run_ilc({"update", "--store", "s.db", "--measured", "bad.csv", "--out", "u.csv"}, dir.path()).status, 2);
+  EXPECT_EQ(
+      run_ilc({"update", "--store", "s.db", "--measured", "bad.csv", "--out", "u.csv"}, dir.path())
+          .status,
+      2);
   write_text(dir / "y.csv", "joint1,joint2\n1,2\n1,2\n1,2\n1,2\n1,2\n");
-  auto r = run_ilc({"update", "--store", "s.db", "--measured", "y.csv", "--out", "u.csv"}, dir.path());
+  auto r =
+      run_ilc({"update", "--store", "s.db", "--measured", "y.csv", "--out", "u.csv"}, dir.path());
   EXPECT_EQ(r.status, 0) << r.err;
   EXPECT_NE(r.out.find("recorded trial 1"), std::string::npos) << r.out;
 }

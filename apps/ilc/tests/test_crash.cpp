@@ -3,12 +3,12 @@
 // uninterrupted run bit for bit.
 #include <gtest/gtest.h>
 
-#include "tool.hpp"
-
 #include <csignal>
 #include <cstdio>
 #include <random>
 #include <regex>
+
+#include "tool.hpp"
 
 namespace ilc::test {
 namespace {
@@ -56,7 +56,8 @@ std::size_t count_trials(const fs::path& dir) {
   std::regex re("\"iteration\": (\\d+), \"axis\": \"a\"");
   std::size_t count = 0;
   long expect = 0;
-  for (auto it = std::sregex_iterator(r.out.begin(), r.out.end(), re); it != std::sregex_iterator(); ++it, ++expect) {
+  for (auto it = std::sregex_iterator(r.out.begin(), r.out.end(), re); it != std::sregex_iterator();
+       ++it, ++expect) {
     EXPECT_EQ(std::stol((*it)[1]), expect) << "trials must be 0, 1, 2, ... each once";
     ++count;
   }
@@ -64,12 +65,14 @@ std::size_t count_trials(const fs::path& dir) {
 }
 
 std::vector<Eigen::VectorXd> run_all(const fs::path& dir, std::mt19937_64* kill_rng, int* kills,
-                                     std::chrono::microseconds* typical, int trials = ::ilc::test::trials) {
+                                     std::chrono::microseconds* typical,
+                                     int trials = ::ilc::test::trials) {
   write_text(dir / "job.yaml", job_yaml);
   auto r = run_ilc({"init", "job.yaml", "--store", "s.db", "--out", "u.csv"}, dir);
   EXPECT_EQ(r.status, 0) << r.err;
   auto u = read_csv(dir / "u.csv", names, n);
-  const std::vector<std::string> update = {"update", "--store", "s.db", "--measured", "y.csv", "--out", "u.csv"};
+  const std::vector<std::string> update = {"update", "--store", "s.db", "--measured",
+                                           "y.csv",  "--out",   "u.csv"};
   for (int k = 0; k < trials; ++k) {
     write_text(dir / "y.csv", csv(names, plant(k, u)));
     if (kill_rng) {
@@ -84,7 +87,8 @@ std::vector<Eigen::VectorXd> run_all(const fs::path& dir, std::mt19937_64* kill_
         ++*kills;
         // The store holds the state before or after trial k, never a mix.
         const auto recorded = count_trials(dir);
-        EXPECT_TRUE(recorded == static_cast<std::size_t>(k) || recorded == static_cast<std::size_t>(k + 1))
+        EXPECT_TRUE(recorded == static_cast<std::size_t>(k) ||
+                    recorded == static_cast<std::size_t>(k + 1))
             << "after a kill in trial " << k << ": " << recorded << " trials recorded";
         // The output file is the old one or the new one, never a part of one.
         EXPECT_NO_THROW(read_csv(dir / "u.csv", names, n));
@@ -92,7 +96,9 @@ std::vector<Eigen::VectorXd> run_all(const fs::path& dir, std::mt19937_64* kill_
     }
     const auto start = std::chrono::steady_clock::now();
     r = run_ilc(update, dir);  // the repeated update (or the plain one)
-    if (!kill_rng) *typical = std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now() - start);
+    if (!kill_rng)
+      *typical = std::chrono::duration_cast<std::chrono::microseconds>(
+          std::chrono::steady_clock::now() - start);
     EXPECT_EQ(r.status, 0) << r.err;
     u = read_csv(dir / "u.csv", names, n);
   }
@@ -110,7 +116,8 @@ TEST(Crash, SigkillDuringUpdatesLosesNothingAndRecordsNothingTwice) {
   for (int a = 0; a < 3; ++a) EXPECT_TRUE(bit_equal(u[a], reference[a])) << names[a];
   EXPECT_GT(kills, 0) << "the test killed no update; typical run " << typical.count() << " us";
   RecordProperty("kills", kills);
-  std::printf("killed %d updates (typical update %ld us)\n", kills, static_cast<long>(typical.count()));
+  std::printf("killed %d updates (typical update %ld us)\n", kills,
+              static_cast<long>(typical.count()));
 }
 
 // The three windows of an update, hit deterministically: killed with the transaction open,
@@ -127,15 +134,17 @@ TEST(Crash, KilledAtEachWindowOfAnUpdateRecoversByRepeatingIt) {
   write_text(dir / "job.yaml", job_yaml);
   ASSERT_EQ(run_ilc({"init", "job.yaml", "--store", "s.db", "--out", "u.csv"}, dir).status, 0);
   auto u = read_csv(dir / "u.csv", names, n);
-  const std::vector<std::string> update = {"update", "--store", "s.db", "--measured", "y.csv", "--out", "u.csv"};
+  const std::vector<std::string> update = {"update", "--store", "s.db", "--measured",
+                                           "y.csv",  "--out",   "u.csv"};
   const char* faults[] = {"before-commit", "after-commit", "before-rename"};
   for (int k = 0; k < trials; ++k) {
     write_text(dir / "y.csv", csv(names, plant(k, u)));
     const std::string before = read_text(dir / "u.csv");
     const char* fault = faults[k % 3];
-    auto r = run_ilc(update, dir, {std::string("ILC_FAULT=") + fault});
+    auto r = run_ilc(update, dir, {std::string("ILC_FAULT=") + fault}, ilc_with_faults);
     ASSERT_EQ(r.signal, SIGKILL) << fault << ": " << r.err;
-    EXPECT_EQ(read_text(dir / "u.csv"), before) << fault << ": the output must still be the old one";
+    EXPECT_EQ(read_text(dir / "u.csv"), before)
+        << fault << ": the output must still be the old one";
     EXPECT_EQ(count_trials(dir), static_cast<std::size_t>(k + (k % 3 == 0 ? 0 : 1))) << fault;
     r = run_ilc(update, dir);
     ASSERT_EQ(r.status, 0) << r.err;
@@ -146,6 +155,24 @@ TEST(Crash, KilledAtEachWindowOfAnUpdateRecoversByRepeatingIt) {
   }
   EXPECT_EQ(count_trials(dir), static_cast<std::size_t>(trials));
   for (int a = 0; a < 3; ++a) EXPECT_TRUE(bit_equal(u[a], reference[a])) << names[a];
+}
+
+// The crash points exist only in the test build: the Release ilc ignores ILC_FAULT.
+TEST(Crash, ReleaseToolHasNoFaultPoints) {
+  ScratchDir dir;
+  write_text(dir / "job.yaml", job_yaml);
+  ASSERT_EQ(run_ilc({"init", "job.yaml", "--store", "s.db", "--out", "u.csv"}, dir.path()).status,
+            0);
+  const auto u = read_csv(dir / "u.csv", names, n);
+  write_text(dir / "y.csv", csv(names, plant(0, u)));
+  for (const char* fault : {"before-commit", "after-commit", "before-rename"}) {
+    auto r =
+        run_ilc({"update", "--store", "s.db", "--measured", "y.csv", "--out", "u.csv", "--force"},
+                dir.path(), {std::string("ILC_FAULT=") + fault});
+    EXPECT_EQ(r.signal, 0) << fault;
+    EXPECT_EQ(r.status, 0) << fault << ": " << r.err;
+  }
+  EXPECT_EQ(count_trials(dir.path()), 3u);
 }
 
 }  // namespace

@@ -1,18 +1,18 @@
-#include <gtest/gtest.h>
-
 #include "tool.hpp"
+
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <csignal>
+#include <cstring>
+#include <thread>
 
 #include "csv.hpp"
 #include "files.hpp"
 #include "numbers.hpp"
-
-#include <csignal>
-#include <cstring>
-#include <fcntl.h>
-#include <spawn.h>
-#include <sys/wait.h>
-#include <thread>
-#include <unistd.h>
 
 extern char** environ;
 
@@ -32,13 +32,14 @@ ScratchDir::~ScratchDir() {
 namespace {
 
 pid_t spawn(const std::vector<std::string>& args, const fs::path& dir, const fs::path& out,
-            const fs::path& err, const std::vector<std::string>& env = {}) {
+            const fs::path& err, const std::vector<std::string>& env = {},
+            const std::string& exe = ILC_EXE) {
   std::vector<std::string> env_strings(env);
   for (char** e = environ; *e; ++e) env_strings.emplace_back(*e);
   std::vector<char*> envp;
   for (auto& e : env_strings) envp.push_back(e.data());
   envp.push_back(nullptr);
-  std::vector<std::string> full = {ILC_EXE};
+  std::vector<std::string> full = {exe};
   full.insert(full.end(), args.begin(), args.end());
   std::vector<char*> argv;
   for (auto& a : full) argv.push_back(a.data());
@@ -49,7 +50,7 @@ pid_t spawn(const std::vector<std::string>& args, const fs::path& dir, const fs:
   posix_spawn_file_actions_addopen(&fa, 2, err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
   posix_spawn_file_actions_addchdir_np(&fa, dir.c_str());
   pid_t pid = 0;
-  int rc = posix_spawn(&pid, ILC_EXE, &fa, nullptr, argv.data(), envp.data());
+  int rc = posix_spawn(&pid, exe.c_str(), &fa, nullptr, argv.data(), envp.data());
   posix_spawn_file_actions_destroy(&fa);
   if (rc != 0) throw std::runtime_error(std::string("posix_spawn failed: ") + std::strerror(rc));
   return pid;
@@ -68,9 +69,9 @@ Result collect(pid_t pid, int wstatus, const fs::path& out, const fs::path& err)
 }  // namespace
 
 Result run_ilc(const std::vector<std::string>& args, const fs::path& dir,
-               const std::vector<std::string>& env) {
+               const std::vector<std::string>& env, const std::string& exe) {
   const fs::path out = dir / ".ilc-stdout", err = dir / ".ilc-stderr";
-  pid_t pid = spawn(args, dir, out, err, env);
+  pid_t pid = spawn(args, dir, out, err, env, exe);
   int ws = 0;
   while (::waitpid(pid, &ws, 0) < 0 && errno == EINTR) {
   }
@@ -95,7 +96,35 @@ Result run_ilc_killed_after(const std::vector<std::string>& args, const fs::path
   return collect(pid, ws, out, err);
 }
 
-void write_text(const fs::path& path, const std::string& text) { app::write_file_atomic(path, text); }
+Started::Started(const std::vector<std::string>& args, const fs::path& dir, const std::string& tag,
+                 const std::vector<std::string>& env, const std::string& exe)
+    : out_(dir / (".ilc-stdout-" + tag)), err_(dir / (".ilc-stderr-" + tag)) {
+  pid_ = spawn(args, dir, out_, err_, env, exe);
+}
+
+Started::~Started() {
+  if (pid_ > 0) {
+    ::kill(pid_, SIGKILL);
+    int ws = 0;
+    while (::waitpid(pid_, &ws, 0) < 0 && errno == EINTR) {
+    }
+  }
+}
+
+Result Started::wait() {
+  int ws = 0;
+  while (::waitpid(pid_, &ws, 0) < 0 && errno == EINTR) {
+  }
+  const pid_t pid = pid_;
+  pid_ = -1;
+  return collect(pid, ws, out_, err_);
+}
+
+std::string Started::err_so_far() const { return read_text(err_); }
+
+void write_text(const fs::path& path, const std::string& text) {
+  app::write_file_atomic(path, text);
+}
 
 std::string read_text(const fs::path& path) {
   std::error_code ec;
@@ -117,8 +146,9 @@ std::vector<Eigen::VectorXd> read_csv(const fs::path& path, const std::vector<st
     return ::testing::AssertionFailure() << "sizes differ: " << a.size() << " vs " << b.size();
   for (Eigen::Index i = 0; i < a.size(); ++i)
     if (std::memcmp(&a[i], &b[i], sizeof(double)) != 0)
-      return ::testing::AssertionFailure() << "first difference at sample " << i << ": "
-                                           << app::format_number(a[i]) << " vs " << app::format_number(b[i]);
+      return ::testing::AssertionFailure()
+             << "first difference at sample " << i << ": " << app::format_number(a[i]) << " vs "
+             << app::format_number(b[i]);
   return ::testing::AssertionSuccess();
 }
 

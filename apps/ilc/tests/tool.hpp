@@ -2,9 +2,9 @@
 // executable (ILC_EXE) as a user would, with its exit status and output captured.
 #pragma once
 
-#include <Eigen/Core>
 #include <gtest/gtest.h>
 
+#include <Eigen/Core>
 #include <chrono>
 #include <filesystem>
 #include <string>
@@ -29,15 +29,37 @@ class ScratchDir {
 };
 
 struct Result {
-  int status = -1;      ///< exit status; -1 when killed by a signal
-  int signal = 0;       ///< the signal that ended it, 0 when it exited
+  int status = -1;  ///< exit status; -1 when killed by a signal
+  int signal = 0;   ///< the signal that ended it, 0 when it exited
   std::string out, err;
 };
 
 /// Runs `ilc args...` in dir and waits for it; `env` entries ("NAME=value") are added to the
-/// environment.
+/// environment. `exe` is the tool to run: the Release `ilc` (ILC_EXE) unless told otherwise.
 Result run_ilc(const std::vector<std::string>& args, const fs::path& dir,
-               const std::vector<std::string>& env = {});
+               const std::vector<std::string>& env = {}, const std::string& exe = ILC_EXE);
+
+/// The test build of the tool with the ILC_FAULT crash points (the Release ilc has none).
+inline const std::string ilc_with_faults = ILC_FAULT_EXE;
+
+/// An `ilc` started in the background (its stdout and stderr go to files in dir named after
+/// `tag`); wait() collects it.
+class Started {
+ public:
+  Started(const std::vector<std::string>& args, const fs::path& dir, const std::string& tag,
+          const std::vector<std::string>& env = {}, const std::string& exe = ILC_EXE);
+  ~Started();
+  Started(const Started&) = delete;
+  Started& operator=(const Started&) = delete;
+  Result wait();
+  /// The stderr written so far.
+  std::string err_so_far() const;
+  int pid() const { return pid_; }
+
+ private:
+  int pid_ = -1;
+  fs::path out_, err_;
+};
 
 /// Starts `ilc args...` in dir and kills it with SIGKILL after `delay` (unless it ended
 /// first). Returns what happened.

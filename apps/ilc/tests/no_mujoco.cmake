@@ -1,0 +1,12 @@
+# Fails when the ilc executable EXE needs libmujoco (or any robot library) at run time.
+execute_process(COMMAND ldd ${EXE} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "ldd ${EXE} failed (${rc}): ${err}")
+endif()
+if(out MATCHES "mujoco")
+  message(FATAL_ERROR "${EXE} links MuJoCo:\n${out}")
+endif()
+if(NOT out MATCHES "libc\\.so")
+  message(FATAL_ERROR "ldd ${EXE}: unexpected output, no libc listed:\n${out}")
+endif()
+message(STATUS "${EXE}: no libmujoco among\n${out}")
