@@ -15,7 +15,8 @@ for k in 0 1 2 3 4 5 6 7 8 9; do
 done
 "$ilc" history --store arm.db --json > history.json
 # |z|_2 of trial 0 is ~1.06; the noise alone is sqrt(500 * 5e-5) = 0.158.
-/usr/bin/python3 - history.json <<'PY'
+# Only the standard library is needed: any python3 will do (PYTHON overrides).
+"${PYTHON:-python3}" - history.json <<'PY'
 import json, sys
 rows = json.load(open(sys.argv[1]))
 assert len(rows) == 20, len(rows)

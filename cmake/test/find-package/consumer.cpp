@@ -11,18 +11,18 @@ int main() {
   w.zeta = 1e3;                    // W_z = zeta I
   w.H = ilc::butterworth(2, 0.2);  // W_u^-1 = H H^T
   w.delta_g = 0.5;                 // Delta_G = 0.5 I
-  ilc::KalmanIlc ilc(ilc::make_lq(G, w, n), ilc::KalmanOptions{});
-  ilc::LearningState s = ilc.initial_state();
+  ilc::KalmanIlc learner(ilc::make_lq(G, w, n), ilc::KalmanOptions{});
+  ilc::LearningState s = learner.initial_state();
   ilc::Vector r(n);
   for (Eigen::Index t = 0; t < n; ++t) r[t] = t < n / 2 ? 1.0 : 0.0;
   double first = 0.0, last = 0.0;
   for (int k = 0; k < 5; ++k) {
     const ilc::Vector y = G.filter(s.u);  // the machine
     const ilc::Vector z = y - r;          // the library takes z_k = y_k - r
-    const ilc::TrialReport rep = ilc.step(s, z);
-    if (k == 0) first = rep.norm_2;
-    last = rep.norm_2;
-    std::printf("trial %d: |z|_2 %.6g\n", k, rep.norm_2);
+    const ilc::TrialReport report = learner.step(s, z);
+    if (k == 0) first = report.norm_2;
+    last = report.norm_2;
+    std::printf("trial %d: |z|_2 %.6g\n", k, report.norm_2);
   }
   if (!(last < 0.5 * first)) {
     std::printf("expected |z|_2 to fall below half of trial 0's (%.6g), got %.6g\n", first, last);

@@ -23,14 +23,17 @@ function(step what)
   set(step_output "${out}" PARENT_SCOPE)
 endfunction()
 
+# Debug at -O0 without -g: the packaging is what is tested, and Eigen-heavy code compiles
+# several times faster unoptimised.
 step("configure the library"
-  ${CMAKE_COMMAND} -S ${copy} -B ${WORK_DIR}/build -DCMAKE_BUILD_TYPE=Release
+  ${CMAKE_COMMAND} -S ${copy} -B ${WORK_DIR}/build -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG=-O0
   -DCMAKE_INSTALL_PREFIX=${WORK_DIR}/prefix -DILC_BUILD_TESTS=OFF -DILC_BUILD_BENCHMARKS=OFF
   -DILC_BUILD_EXAMPLES=OFF -DILC_BUILD_APP=OFF -DILC_BUILD_ROBOT=OFF)
 step("build the library" ${CMAKE_COMMAND} --build ${WORK_DIR}/build -j2)
 step("install" ${CMAKE_COMMAND} --install ${WORK_DIR}/build)
 step("configure the consumer"
-  ${CMAKE_COMMAND} -S ${CMAKE_CURRENT_LIST_DIR} -B ${WORK_DIR}/consumer -DCMAKE_BUILD_TYPE=Release
+  ${CMAKE_COMMAND} -S ${CMAKE_CURRENT_LIST_DIR} -B ${WORK_DIR}/consumer -DCMAKE_BUILD_TYPE=Debug
+  -DCMAKE_CXX_FLAGS_DEBUG=-O0
   -DCMAKE_PREFIX_PATH=${WORK_DIR}/prefix)
 step("build the consumer" ${CMAKE_COMMAND} --build ${WORK_DIR}/consumer)
 step("run the consumer" ${WORK_DIR}/consumer/consumer)
