@@ -107,7 +107,10 @@ int main(int argc, char** argv) {
                                       "Record the trial just run and write the input for the next "
                                       "one (all axes in one transaction)");
   c_update->add_option("--store", update.store, "The store")->required()->type_name("STORE.db");
-  c_update->add_option("--measured", update.measured, "The measured output y_k of the trial (CSV)")
+  c_update
+      ->add_option(
+          "--measured", update.measured,
+          "The measured output y_k of the trial, raw as logged (CSV; ilc forms z_k = y_k - r)")
       ->required()
       ->type_name("FILE.csv");
   c_update->add_option("--out", update.out, "Where to write u_{k+1} (CSV, written atomically)")
