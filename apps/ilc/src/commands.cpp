@@ -8,11 +8,13 @@
 #include <cstdlib>
 #include <cstring>
 #include <exception>
+#include <functional>
+#include <ilc/axis.hpp>
 #include <ilc/design.hpp>
+#include <ilc/parallel.hpp>
 #include <ilc/types.hpp>
 #include <ostream>
 #include <sstream>
-#include <thread>
 
 #include "csv.hpp"
 #include "errors.hpp"
@@ -78,33 +80,11 @@ std::optional<double> time_step(const Job& job) {
   return job.time_column ? job.sample_time : std::nullopt;
 }
 
-/// Runs f(a) for every axis on its own thread; rethrows the first axis's exception (in axis
-/// order, so that messages are deterministic). The one thread helper of the tool: f must not
-/// write to a shared stream (collect per-axis text and print it after the join).
-template <class F>
-void for_each_axis_parallel(std::size_t axes, F&& f) {
-  std::vector<std::exception_ptr> errors(axes);
-  if (axes == 1) {
-    try {
-      f(std::size_t{0});
-    } catch (...) {
-      errors[0] = std::current_exception();
-    }
-  } else {
-    std::vector<std::thread> threads;
-    threads.reserve(axes);
-    for (std::size_t a = 0; a < axes; ++a)
-      threads.emplace_back([&, a] {
-        try {
-          f(a);
-        } catch (...) {
-          errors[a] = std::current_exception();
-        }
-      });
-    for (auto& t : threads) t.join();
-  }
-  for (auto& e : errors)
-    if (e) std::rethrow_exception(e);
+/// Runs f(a) for every axis, one thread each, through the library's one thread helper; the
+/// first axis's exception (in axis order) is rethrown. f must not write to a shared stream
+/// (collect per-axis text and print it after the join).
+void for_each_axis_parallel(std::size_t axes, const std::function<void(std::size_t)>& f) {
+  ilc::parallel_for(axes, f, static_cast<unsigned>(axes));
 }
 
 bool bitwise_equal(const VectorXd& a, const VectorXd& b) {
@@ -200,43 +180,40 @@ struct AxisOutcome {
   std::string timing;     ///< ILC_TIMING line, printed after the join
 };
 
-/// Learns one axis from trial k: z = y - r, the applied-input decision, the step, the input
-/// limits, the divergence watchdog, and the check that u_{k+1} and the next state are finite.
-/// Pure: reads and writes no file and no stream. `previous` is the record of trial k-1 (null
-/// for trial 0); `applied` the user's --applied column (null: the input ilc wrote last). This
-/// body is what the library's ilc::AxisLearner takes over.
+/// Learns one axis from trial k through the library's ilc::AxisLearner (z = y - r, the
+/// applied-input decision, the step, the input limits, the divergence watchdog), then checks
+/// that u_{k+1} and the next state are finite. Pure: reads and writes no file and no stream.
+/// `previous` is the record of trial k-1 (null for trial 0); `applied` the user's --applied
+/// column (null: the input ilc wrote last).
 AxisOutcome learn_axis(const Job& job, const AxisSpec& ax, const AxisRecord* previous,
                        VectorXd measured, const VectorXd* applied, const VectorXd& reference,
-                       const std::string& measured_name, const std::string& applied_name,
-                       bool timing) {
-  const Eigen::Index n = job.samples;
+                       const std::string& measured_name, bool timing) {
   const auto t0 = std::chrono::steady_clock::now();
-  auto alg = make_algorithm(job, ax);
+  ilc::AxisLearner::Options options;
+  if (reference.size()) options.reference = reference;
+  options.limits.u_max = ax.u_max;
+  options.limits.du_max = ax.du_max;
+  options.watchdog.after = ax.diverge_after;
+  const ilc::AxisLearner learner(make_algorithm(job, ax), std::move(options));
   const auto t1 = std::chrono::steady_clock::now();
-  ilc::LearningState state = previous ? previous->next : alg->initial_state();
+
+  // The axis's state as the store holds it: the learning state, the output sent (the default
+  // applied input) and the watchdog's memory.
+  ilc::AxisState state = learner.initial_state();
+  if (previous) {
+    state.learning = previous->next;
+    state.output = previous->output;
+    state.watchdog.growth = previous->growth;
+    state.watchdog.last_norm_2 = previous->report.norm_2;
+  }
   library_call(job.source + ": axis " + ax.name, [&] {
-    alg->validate(state);
+    learner.validate(state);
     return 0;
   });
   AxisOutcome result;
   AxisRecord& r = result.record;
   r.measured = std::move(measured);
-  r.applied = applied ? *applied : previous ? previous->output : state.u;
-  // The library's step takes the error z_k = y_k - r; --measured holds the raw output y_k.
-  const VectorXd z = reference.size() ? VectorXd(r.measured - reference) : r.measured;
-  const VectorXd* applied_ptr = bitwise_equal(r.applied, state.u) ? nullptr : &r.applied;
-  const std::string context = (applied && applied_ptr ? applied_name + " / " : std::string()) +
-                              measured_name + ": axis " + ax.name;
-  r.report = library_call(context, [&] { return alg->step(state, z, applied_ptr); });
-  if (timing) {
-    const auto t2 = std::chrono::steady_clock::now();
-    std::ostringstream s;
-    s << "ilc: timing:   axis " << ax.name << ": design "
-      << std::chrono::duration<double>(t1 - t0).count() << " s, step "
-      << std::chrono::duration<double>(t2 - t1).count() << " s\n";
-    result.timing = s.str();
-  }
-
+  r.applied = applied ? *applied : state.output;
   // Nothing non-finite is ever recorded or sent to a machine.
   auto not_finite = [&](const std::string& what, const std::string& value) {
     Eigen::Index at = 0;
@@ -247,6 +224,25 @@ AxisOutcome learn_axis(const Job& job, const AxisSpec& ax, const AxisRecord* pre
                   ") or the model make the step overflow; nothing recorded, the output " +
                   "file is unchanged");
   };
+  // --measured is the raw y_k; the learner forms z_k = y_k - r. The inputs are finite and of
+  // n samples (read_signals) and the state is valid (above), so an InvalidArgument from the
+  // update is a value that overflowed inside the step.
+  std::optional<ilc::AxisUpdate> updated;
+  try {
+    updated = learner.update(state, r.measured, applied);
+  } catch (const ilc::InvalidArgument& e) {
+    not_finite("intermediate value", e.what());
+  }
+  const ilc::AxisUpdate& update = *updated;
+  if (timing) {
+    const auto t2 = std::chrono::steady_clock::now();
+    std::ostringstream s;
+    s << "ilc: timing:   axis " << ax.name << ": design "
+      << std::chrono::duration<double>(t1 - t0).count() << " s, step "
+      << std::chrono::duration<double>(t2 - t1).count() << " s\n";
+    result.timing = s.str();
+  }
+
   auto check_vector = [&](const VectorXd& v, const std::string& what) {
     const Eigen::Index t = first_non_finite(v);
     if (t >= 0) not_finite(what + " at sample " + std::to_string(t), format_number(v[t]));
@@ -254,50 +250,39 @@ AxisOutcome learn_axis(const Job& job, const AxisSpec& ax, const AxisRecord* pre
   auto check_value = [&](const std::optional<double>& v, const std::string& what) {
     if (v && !std::isfinite(*v)) not_finite(what, format_number(*v));
   };
-  check_value(r.report.kappa, "kappa_k");
-  check_value(r.report.p, "p_k");
-  check_value(r.report.r_delta, "r_delta_k");
-  check_value(r.report.norm_inf, "|z|_inf");
-  check_value(r.report.norm_2, "|z|_2");
-  check_vector(state.u, "u_" + std::to_string(r.report.iteration + 1));
-  check_vector(state.z_hat, "z_hat_" + std::to_string(r.report.iteration + 1));
-  check_value(state.p, "p_" + std::to_string(r.report.iteration + 1));
-  if (state.P.size() && !state.P.allFinite()) not_finite("covariance P", "not all entries finite");
+  const std::string next = std::to_string(update.report.iteration + 1);
+  check_value(update.report.kappa, "kappa_k");
+  check_value(update.report.p, "p_k");
+  check_value(update.report.r_delta, "r_delta_k");
+  check_value(update.report.norm_inf, "|z|_inf");
+  check_value(update.report.norm_2, "|z|_2");
+  check_vector(state.learning.u, "u_" + next);
+  check_vector(update.output, "u_" + next + " after the limits");
+  check_vector(state.learning.z_hat, "z_hat_" + next);
+  check_value(state.learning.p, "p_" + next);
+  if (state.learning.P.size() && !state.learning.P.allFinite())
+    not_finite("covariance P_" + next, "not all entries finite");
 
-  // Safety limits: the change from the applied input first, then the bound on |u|.
-  r.output = state.u;
-  Eigen::Index n_du = 0, n_u = 0;
-  if (ax.du_max) {
-    for (Eigen::Index t = 0; t < n; ++t) {
-      double lo = r.applied[t] - *ax.du_max, hi = r.applied[t] + *ax.du_max;
-      double v = std::clamp(r.output[t], lo, hi);
-      if (v != r.output[t]) ++n_du, r.output[t] = v;
-    }
-  }
-  if (ax.u_max) {
-    for (Eigen::Index t = 0; t < n; ++t) {
-      double v = std::clamp(r.output[t], -*ax.u_max, *ax.u_max);
-      if (v != r.output[t]) ++n_u, r.output[t] = v;
-    }
-  }
-  r.clipped = n_du + n_u > 0;
+  r.report = update.report;
+  r.output = update.output;
+  r.clipped = update.clip.clipped();
+  r.growth = update.watchdog.growth_count;
+  r.diverging = update.watchdog.diverging;
+  r.next = std::move(state.learning);
   if (r.clipped) {
+    const ilc::ClipReport& c = update.clip;
     std::ostringstream s;
-    s << "axis " << ax.name << ": u_" << r.report.iteration + 1;
-    if (n_du)
-      s << " changes by more than du_max " << format_number(*ax.du_max) << " at " << n_du
+    s << "axis " << ax.name << ": u_" << next;
+    if (c.du_clipped)
+      s << " changes by more than du_max " << format_number(*ax.du_max) << " at " << c.du_clipped
         << " samples";
-    if (n_du && n_u) s << " and";
-    if (n_u) s << " exceeds u_max " << format_number(*ax.u_max) << " at " << n_u << " samples";
-    s << " (largest |u| " << format_number(state.u.cwiseAbs().maxCoeff()) << ", largest change "
-      << format_number((state.u - r.applied).cwiseAbs().maxCoeff()) << ")";
+    if (c.du_clipped && c.u_clipped) s << " and";
+    if (c.u_clipped)
+      s << " exceeds u_max " << format_number(*ax.u_max) << " at " << c.u_clipped << " samples";
+    s << " (largest |u| " << format_number(c.largest_u) << ", largest change "
+      << format_number(c.largest_change) << ")";
     result.clip_note = s.str();
   }
-  // Divergence watchdog: consecutive trials in which |z|_2 grew.
-  const bool grew = previous && r.report.norm_2 > previous->report.norm_2;
-  r.growth = grew ? previous->growth + 1 : 0;
-  r.diverging = r.growth >= ax.diverge_after;
-  r.next = std::move(state);
   return result;
 }
 
@@ -457,11 +442,10 @@ int run_update(const UpdateOptions& o, std::ostream& out, std::ostream& err) {
 
     std::vector<AxisOutcome> outcomes(axes);
     const std::string measured_name = o.measured.string();
-    const std::string applied_name = o.applied ? o.applied->string() : std::string();
     for_each_axis_parallel(axes, [&](std::size_t a) {
       outcomes[a] = learn_axis(job, job.axes[a], last ? &current[a] : nullptr,
                                std::move(in.measured[a]), o.applied ? &in.applied[a] : nullptr,
-                               opened.references[a], measured_name, applied_name, timer.on());
+                               opened.references[a], measured_name, timer.on());
     });
     for (const auto& oc : outcomes) err << oc.timing;
     timer("learning step (all axes)");
