@@ -408,6 +408,38 @@ TEST(Finite, DesignRefusesResultsThatOverflow) {
       "ilc: error: design (--r-n -1 --r-delta-d 1e-06): r_n -1 must be a finite variance > 0\n");
 }
 
+TEST(Finite, TheBoundsHoldExactlyInDoubleOnEverySample) {
+  // Applied inputs like 0.1, whose sum with du_max rounds up (0.1 + 0.2 = 0.30000000000000004),
+  // and a large error: every sample of u_{k+1} lands on a bound and must satisfy it as a
+  // controller checks it, |u - applied| <= du_max and |u| <= u_max in double.
+  constexpr int m = 40;
+  const double du_max = 0.2, u_max = 0.45;
+  for (double sign : {1.0, -1.0}) {
+    ScratchDir dir;
+    write_text(dir / "job.yaml",
+               "samples: 40\naxes:\n  - name: x\n    model: {num: [0.0, 0.1], den: [1.0, -0.9]}\n"
+               "    zeta: 1000\n    u_max: 0.45\n    du_max: 0.2\n");
+    ASSERT_EQ(
+        run_ilc({"init", "job.yaml", "--store", "s.db", "--out", "u0.csv"}, dir.path()).status, 0);
+    Eigen::VectorXd applied(m), y = Eigen::VectorXd::Constant(m, 50.0 * sign);
+    for (int t = 0; t < m; ++t) applied[t] = 0.1 * (t % 5) - 0.2 + (t % 3) * 1e-17;
+    write_text(dir / "a.csv", csv({"x"}, {applied}));
+    write_text(dir / "y.csv", csv({"x"}, {y}));
+    auto r = run_ilc({"update", "--store", "s.db", "--measured", "y.csv", "--applied", "a.csv",
+                      "--out", "u.csv"},
+                     dir.path());
+    ASSERT_EQ(r.status, 0) << r.err;
+    const Eigen::VectorXd u = read_csv(dir / "u.csv", {"x"}, m)[0];
+    int on_a_bound = 0;
+    for (int t = 0; t < m; ++t) {
+      EXPECT_LE(std::abs(u[t] - applied[t]), du_max) << "sample " << t;
+      EXPECT_LE(std::abs(u[t]), u_max) << "sample " << t;
+      on_a_bound += std::abs(u[t] - applied[t]) > 0.19 || std::abs(u[t]) > 0.44;
+    }
+    EXPECT_GT(on_a_bound, m / 2) << "the case must exercise the bounds";
+  }
+}
+
 // ---- axis names ----------------------------------------------------------------------------
 
 TEST(Names, NamesThatCannotBeACsvHeaderAreRefusedAtInit) {
