@@ -194,6 +194,7 @@ AxisOutcome learn_axis(const Job& job, const AxisSpec& ax, const AxisRecord* pre
   options.limits.u_max = ax.u_max;
   options.limits.du_max = ax.du_max;
   options.watchdog.after = ax.diverge_after;
+  options.watchdog.policy = ax.diverge_policy;
   const ilc::AxisLearner learner(make_algorithm(job, ax), std::move(options));
   const auto t1 = std::chrono::steady_clock::now();
 
@@ -234,6 +235,12 @@ AxisOutcome learn_axis(const Job& job, const AxisSpec& ax, const AxisRecord* pre
     not_finite("intermediate value", e.what());
   }
   const ilc::AxisUpdate& update = *updated;
+  if (!update.committed)
+    throw Failure("axis " + ax.name + ": |z|_2 has grown for " +
+                  std::to_string(update.watchdog.growth_count) + " consecutive trials (now " +
+                  format_number(update.report.norm_2) +
+                  "); refused under diverge_policy: refuse, nothing recorded, the output file is "
+                  "unchanged (rollback to an earlier trial, or change the job)");
   if (timing) {
     const auto t2 = std::chrono::steady_clock::now();
     std::ostringstream s;

@@ -22,8 +22,8 @@ namespace {
 // Keys and where they apply (docs/job-file.md).
 const std::vector<std::string> top_keys = {"samples", "sample_time", "time_column", "diverge_after",
                                            "axes"};
-const std::vector<std::string> common_axis_keys = {"name",  "reference", "algorithm",
-                                                   "u_max", "du_max",    "diverge_after"};
+const std::vector<std::string> common_axis_keys = {
+    "name", "reference", "algorithm", "u_max", "du_max", "diverge_after", "diverge_policy"};
 const std::vector<std::string> kalman_keys = {"model", "zeta",      "weight_filter", "p0",
                                               "r_n",   "r_delta_d", "delta_g",       "backend"};
 const std::vector<std::string> fixed_keys = {"kappa"};
@@ -506,6 +506,16 @@ AxisSpec parse_axis(const Reader& r, const YAML::Node& ax, std::size_t i, const 
           ax["diverge_after"], path + ".diverge_after",
           "value " + ax["diverge_after"].Scalar() + " is out of range, expected an integer >= 1");
     a.diverge_after = static_cast<int>(d);
+  }
+  if (ax["diverge_policy"]) {
+    const std::string policy = r.text(ax["diverge_policy"], path + ".diverge_policy");
+    if (policy == "warn")
+      a.diverge_policy = ilc::WatchdogPolicy::warn;
+    else if (policy == "refuse")
+      a.diverge_policy = ilc::WatchdogPolicy::refuse;
+    else
+      r.fail(ax["diverge_policy"], path + ".diverge_policy",
+             "unknown policy '" + escape_for_message(policy) + "', expected warn or refuse");
   }
   return a;
 }

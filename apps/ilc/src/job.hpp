@@ -2,10 +2,10 @@
 // docs/job-file.md is the reference of every key.
 #pragma once
 
+#include <filesystem>
 #include <ilc/algorithms.hpp>
 #include <ilc/lq.hpp>
-
-#include <filesystem>
+#include <ilc/watchdog.hpp>
 #include <map>
 #include <memory>
 #include <optional>
@@ -43,6 +43,8 @@ struct AxisSpec {
   std::optional<double> u_max;
   std::optional<double> du_max;
   int diverge_after = 3;
+  ilc::WatchdogPolicy diverge_policy =
+      ilc::WatchdogPolicy::warn;  ///< refuse: exit 1, nothing recorded
   /// "axes[i] (name)" and the line of the axis and of each key, for messages.
   std::string label;
   int line = 0;

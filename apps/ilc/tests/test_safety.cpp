@@ -440,6 +440,45 @@ TEST(Finite, TheBoundsHoldExactlyInDoubleOnEverySample) {
   }
 }
 
+TEST(Finite, TheWatchdogRefusesUnderDivergePolicyRefuse) {
+  // u_{k+1} = u_k + 1.5 y_k with a plant y = 1 + u: |z| grows by a factor > 1.01 every trial.
+  ScratchDir dir;
+  write_text(
+      dir / "job.yaml",
+      "samples: 20\naxes:\n  - name: a\n    algorithm: traditional\n"
+      "    l_filter: {gain: -1.5, shift: 0}\n    diverge_after: 2\n    diverge_policy: refuse\n");
+  ASSERT_EQ(run_ilc({"init", "job.yaml", "--store", "s.db", "--out", "u.csv"}, dir.path()).status,
+            0);
+  for (int k = 0;; ++k) {
+    ASSERT_LT(k, 4) << "the watchdog never refused";
+    const Eigen::VectorXd u = read_csv(dir / "u.csv", {"a"}, 20)[0];
+    write_text(dir / "y.csv", csv({"a"}, {Eigen::VectorXd(u.array() + 1.0)}));
+    const std::string store_before = read_text(dir / "s.db"), u_before = read_text(dir / "u.csv");
+    auto r =
+        run_ilc({"update", "--store", "s.db", "--measured", "y.csv", "--out", "u.csv"}, dir.path());
+    if (r.status == 0) continue;
+    EXPECT_EQ(k, 2) << "trials 1 and 2 grew; trial 2 is the second growth";
+    EXPECT_EQ(r.status, 1) << r.err;
+    EXPECT_NE(r.err.find("ilc: error: axis a: |z|_2 has grown for 2 consecutive trials"),
+              std::string::npos)
+        << r.err;
+    EXPECT_NE(r.err.find("refused under diverge_policy: refuse"), std::string::npos) << r.err;
+    EXPECT_EQ(read_text(dir / "s.db"), store_before);
+    EXPECT_EQ(read_text(dir / "u.csv"), u_before);
+    break;
+  }
+  write_text(dir / "bad.yaml",
+             "samples: 4\naxes:\n  - name: a\n    algorithm: traditional\n"
+             "    l_filter: {gain: 1}\n    diverge_policy: stop\n");
+  auto r = run_ilc({"init", "bad.yaml", "--store", "b.db", "--out", "b.csv"}, dir.path());
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(
+      r.err.find(
+          "bad.yaml:6: axes[0].diverge_policy: unknown policy 'stop', expected warn or refuse"),
+      std::string::npos)
+      << r.err;
+}
+
 // ---- axis names ----------------------------------------------------------------------------
 
 TEST(Names, NamesThatCannotBeACsvHeaderAreRefusedAtInit) {
