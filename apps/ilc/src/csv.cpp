@@ -25,7 +25,7 @@ std::string join(const std::vector<std::string>& names) {
   std::string out;
   for (const auto& n : names) {
     if (!out.empty()) out += ", ";
-    out += escaped(n);
+    out += escape_for_message(n);
   }
   return out;
 }
@@ -33,7 +33,7 @@ std::string join(const std::vector<std::string>& names) {
 // A value from the file, quoted for a message: at most 40 bytes of it, control bytes escaped.
 std::string shown(std::string_view s) {
   constexpr std::size_t max_len = 40;
-  std::string out = escaped(s.substr(0, max_len));
+  std::string out = escape_for_message(s.substr(0, max_len));
   if (s.size() > max_len) out += "...";
   return "'" + out + "'";
 }
@@ -195,8 +195,8 @@ Header parse_header(std::string_view header, const Where& where,
   }
   for (std::size_t a = 0; a < axes.size(); ++a)
     if (!h.seen[a] && all_required)
-      throw InputError(where(1, 1) + "missing column '" + escaped(axes[a]) + "' for axis " +
-                       escaped(axes[a]) + ", expected " + expected_header);
+      throw InputError(where(1, 1) + "missing column '" + escape_for_message(axes[a]) + "' for axis " +
+                       escape_for_message(axes[a]) + ", expected " + expected_header);
   return h;
 }
 
@@ -277,7 +277,7 @@ void parse_rows(const char* p, const char* const end, const Where& where, Eigen:
 std::vector<Eigen::VectorXd> parse_signals(std::string_view text, const std::string& source,
                                            const std::vector<std::string>& axes, Eigen::Index n,
                                            bool all_required) {
-  const Where where{escaped(source)};
+  const Where where{escape_for_message(source)};
   const std::string expected_header = "a header line naming the columns (" + join(axes) + ")";
   // A UTF-8 byte order mark is tolerated (spreadsheets write one).
   if (text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);

@@ -15,6 +15,7 @@
 
 #include "errors.hpp"
 #include "files.hpp"
+#include "numbers.hpp"
 
 namespace ilc::app {
 namespace {
@@ -474,7 +475,7 @@ void Store::load_axes() {
     axis_names_[a] = st.text(1);
     const std::string algorithm = st.text(2);
     const std::string type = st.text(4);
-    const std::string label = "axis " + std::to_string(axis) + " (" + escaped(axis_names_[a]) + ")";
+    const std::string label = "axis " + std::to_string(axis) + " (" + escape_for_message(axis_names_[a]) + ")";
     Digest d = std::move(Digest("axes").integer(axis).text(axis_names_[a]).text(algorithm));
     std::uint64_t sum = 0;
     if (type == "null") {
@@ -601,7 +602,7 @@ std::string Store::where(const TrialInfo& t, int axis) const {
   std::string s =
       "trial " + std::to_string(t.iteration) + " (record " + std::to_string(t.trial) + ")";
   if (axis >= 0 && axis < axes_)
-    s += ", axis " + escaped(axis_names_[static_cast<std::size_t>(axis)]);
+    s += ", axis " + escape_for_message(axis_names_[static_cast<std::size_t>(axis)]);
   else if (axis >= 0)
     s += ", axis " + std::to_string(axis);
   return s;
@@ -782,7 +783,7 @@ std::int64_t Store::record(long iteration, std::uint64_t measured_hash, bool for
   for (std::size_t i = 0; i < axes.size(); ++i) {
     const AxisRecord& r = axes[i];
     auto refuse = [&](const std::string& what) {
-      throw Failure(path_ + ": axis " + escaped(axis_names_[i]) + ": " + what +
+      throw Failure(path_ + ": axis " + escape_for_message(axis_names_[i]) + ": " + what +
                     "; nothing recorded");
     };
     for (const auto& [name, v] :

@@ -154,7 +154,7 @@ TEST(CsvStrict, MessagesEscapeControlBytesAndNuls) {
   EXPECT_EQ(message_of("a\n1\n", {"a", "b\x07"}, 1),
             "x.csv:1:1: missing column 'b\\x07' for axis b\\x07, expected a header line naming the "
             "columns (a, b\\x07)");
-  EXPECT_EQ(escaped(std::string("a\\b\0\x7f\xc3\xa9", 7)), "a\\\\b\\x00\\x7f\xc3\xa9");
+  EXPECT_EQ(escape_for_message(std::string("a\\b\0\x7f\xc3\xa9", 7)), "a\\\\b\\x00\\x7f\xc3\xa9");
 }
 
 }  // namespace
