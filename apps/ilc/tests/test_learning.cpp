@@ -1,5 +1,6 @@
 // End-to-end: a multi-axis job learned over many trials through the `ilc` executable against
 // a simulated plant, compared bit for bit with the library driven directly.
+#include <algorithm>
 #include <gtest/gtest.h>
 
 #include "tool.hpp"
@@ -293,6 +294,41 @@ TEST(Learning, DuplicatesForceRollbackAndWatchdog) {
   EXPECT_EQ(json_values(r.out, "iteration"), (std::vector<double>{0, 1, 2}));
   r = run_ilc({"history", "--store", "s.db"}, dir.path());
   EXPECT_NE(r.out.find("abandoned"), std::string::npos) << r.out;
+}
+
+TEST(Learning, DataOfAnEarlierTrialAreRefusedNamingThatTrial) {
+  ScratchDir dir;
+  write_text(dir / "job.yaml",
+             "samples: 6\naxes:\n  - name: a\n    algorithm: traditional\n"
+             "    l_filter: {gain: 0.5, shift: 0}\n");
+  ASSERT_EQ(run_ilc({"init", "job.yaml", "--store", "s.db", "--out", "u.csv"}, dir.path()).status,
+            0);
+  std::vector<std::string> logs;
+  for (int k = 0; k < 3; ++k) {
+    logs.push_back(csv({"a"}, {Eigen::VectorXd::Constant(6, 1.0 + k)}));
+    write_text(dir / "y.csv", logs.back());
+    const auto r =
+        run_ilc({"update", "--store", "s.db", "--measured", "y.csv", "--out", "u.csv"}, dir.path());
+    ASSERT_EQ(r.status, 0) << r.err;
+  }
+  // Trial 0's log again, after trials 1 and 2: a mistake, refused before anything is recorded.
+  const std::string store_before = read_text(dir / "s.db");
+  const std::string u_before = read_text(dir / "u.csv");
+  write_text(dir / "y.csv", logs[0]);
+  auto r =
+      run_ilc({"update", "--store", "s.db", "--measured", "y.csv", "--out", "u.csv"}, dir.path());
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_NE(r.err.find("ilc: error: y.csv: the measured data equal those of trial 0"),
+            std::string::npos)
+      << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_EQ(read_text(dir / "s.db"), store_before);
+  EXPECT_EQ(read_text(dir / "u.csv"), u_before);
+  // --force records them as trial 3.
+  r = run_ilc({"update", "--store", "s.db", "--measured", "y.csv", "--out", "u.csv", "--force"},
+              dir.path());
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("recorded trial 3"), std::string::npos) << r.out;
 }
 
 TEST(Learning, DesignCommand) {
