@@ -2,8 +2,11 @@
 #pragma once
 
 #include "ilc/algorithms.hpp"
+#include "ilc/analysis.hpp"
 #include "ilc/butterworth.hpp"
 #include "ilc/design.hpp"
+#include "ilc/excitation.hpp"
+#include "ilc/identification.hpp"
 #include "ilc/lifted.hpp"
 #include "ilc/lq.hpp"
 #include "ilc/noise.hpp"

@@ -1,0 +1,105 @@
+// Analysis of a design before it runs: the model's poles, delay and static gain, and the
+// trial-to-trial map of the learning (does the error converge, and monotonically?) on the model
+// and on "true" plants that differ from it.
+#pragma once
+
+#include <complex>
+#include <optional>
+#include <variant>
+#include <vector>
+
+#include "ilc/lq.hpp"
+#include "ilc/system.hpp"
+
+namespace ilc {
+
+/// G(e^{i w}) for w in rad/sample (w = pi is the Nyquist frequency).
+std::complex<double> frequency_response(const TransferFunction& G, double omega);
+
+struct ModelSummary {
+  std::vector<std::complex<double>> poles;  ///< roots of z^na A(1/z), by decreasing modulus
+  bool stable = false;                      ///< all poles strictly inside the unit circle
+  /// The first t with a nonzero Markov parameter g(t) (leading zeros of num); -1 when num = 0.
+  int delay = 0;
+  /// G(1); +-inf (or NaN for 0/0) when A(1) = 0.
+  double static_gain = 0.0;
+};
+
+ModelSummary summarize_model(const TransferFunction& G);
+
+/// The Kalman-filter algorithms (adaptive, kalman, fixed gain) with the LQ input (12) and the
+/// estimator (13). With a true plant P (lifted P) the estimate moves from trial to trial by
+///   z_hat_{k+1} = T(kappa) z_hat_k + kappa S^-1 d,
+///   T(kappa) = I - kappa S^-1 (I + P M),   S = I + G M,   M = W_u^-1 G^T W_z,
+/// with W_z = zeta I and W_u^-1 = H H^T (I without H). With P = G, T = (1 - kappa) I.
+/// kappa_k moves in [kappa_min, kappa_max]; T is affine in kappa, so |T(kappa)| is convex and
+/// its largest value over the range is at one of the ends.
+struct KalmanMap {
+  TransferFunction G;
+  double zeta = 1.0;
+  std::optional<TransferFunction> H;
+  double kappa_min = 0.0;
+  double kappa_max = 1.0;
+};
+
+/// The traditional ILC (14), u_{k+1} = Q (u_k + L e_k), e_k = -(P u_k + d):
+///   T = Q (I - L P),   Q = H_q H_q^T (I without H_q),   L = gain q^shift.
+struct TraditionalMap {
+  std::optional<TransferFunction> Hq;
+  double l_gain = 1.0;
+  int l_shift = 0;
+};
+
+using TrialMap = std::variant<KalmanMap, TraditionalMap>;
+
+/// The n x n lifted T (at the given kappa for the Kalman family; ignored for traditional),
+/// built column by column with the O(n) operators (the structured LQ backend, causal and
+/// zero-phase filters): O(n^2) time and memory.
+/// @throws InvalidArgument for n < 2, kappa outside [0, 1], bad filters or weights.
+Matrix lifted_trial_map(const TrialMap& map, const TransferFunction& P, Eigen::Index n,
+                        double kappa = 1.0);
+
+/// T(e^{iw}), the map's frequency response on infinite trials (non-causal filters in full):
+///   Kalman:      1 - kappa (1 + P M) / S,  M = zeta |H|^2 conj(G),  S = 1 + zeta |H|^2 |G|^2
+///   traditional: |H_q|^2 (1 - gain e^{i w shift} P).
+std::complex<double> trial_map_response(const TrialMap& map, const TransferFunction& P,
+                                        double omega, double kappa = 1.0);
+
+enum class MapMethod {
+  lifted,     ///< exact for the finite trial: dense eigenvalues and singular values of T
+  frequency,  ///< infinite trials: sup over w of |T(e^{iw})|
+};
+
+const char* to_string(MapMethod method);
+
+/// What the map does for one plant.
+struct MapReport {
+  MapMethod method = MapMethod::lifted;
+  /// Spectral radius of T (lifted), the largest over the ends of the kappa range. For the
+  /// frequency method, the spectral radius of the map on bi-infinite signals, which equals
+  /// sup_w |T(e^{iw})| (a Laurent operator is normal; its spectrum is the curve T(e^{iw})).
+  double rho = 0.0;
+  /// Largest singular value of T (lifted) or sup_w |T(e^{iw})| (frequency), the largest over
+  /// the ends of the kappa range.
+  double norm = 0.0;
+  double kappa_rho = 0.0;   ///< the kappa at which rho was found (Kalman family)
+  double kappa_norm = 0.0;  ///< the kappa at which norm was found
+  double omega_norm = 0.0;  ///< frequency method: the w (rad/sample) of the supremum
+  bool converges() const { return rho < 1.0; }
+  bool monotonic() const { return norm < 1.0; }
+};
+
+/// The lifted analysis over n samples. Costs O(n^3) (dense eigenvalues: about 0.5 s at
+/// n = 500, 4 s at n = 1000 on the development machine).
+MapReport analyse_lifted(const TrialMap& map, const TransferFunction& P, Eigen::Index n);
+
+/// The frequency analysis: |T| on a grid of `points` frequencies in [0, pi], then each of the
+/// largest grid values refined by golden-section search between its neighbours.
+MapReport analyse_frequency(const TrialMap& map, const TransferFunction& P, int points = 4096);
+
+/// Lifted when n <= kLiftedMaxSamples (exact, still fast), frequency otherwise.
+inline constexpr Eigen::Index kLiftedMaxSamples = 1000;
+MapReport analyse_trial_map(const TrialMap& map, const TransferFunction& P, Eigen::Index n,
+                            std::optional<MapMethod> method = std::nullopt);
+
+}  // namespace ilc

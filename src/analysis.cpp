@@ -1,0 +1,245 @@
+#include "ilc/analysis.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <string>
+
+#include "ilc/operators.hpp"
+
+namespace ilc {
+namespace {
+
+std::complex<double> polynomial_at(const std::vector<double>& c, std::complex<double> q_inv) {
+  // c_0 + c_1 q^-1 + ... by Horner's rule in q^-1.
+  std::complex<double> acc = 0.0;
+  for (auto it = c.rbegin(); it != c.rend(); ++it) acc = acc * q_inv + *it;
+  return acc;
+}
+
+void require_kappa(double kappa, const std::string& what) {
+  require(std::isfinite(kappa) && kappa >= 0.0 && kappa <= 1.0, what, kappa, "in [0, 1]");
+}
+
+void validate_map(const TrialMap& map) {
+  if (const auto* k = std::get_if<KalmanMap>(&map)) {
+    require(std::isfinite(k->zeta) && k->zeta > 0.0, "zeta", k->zeta, "a finite number > 0");
+    require_kappa(k->kappa_min, "kappa_min");
+    require_kappa(k->kappa_max, "kappa_max");
+    require(k->kappa_min <= k->kappa_max, "kappa_min", k->kappa_min,
+            "at most kappa_max " + format_value(k->kappa_max));
+  } else {
+    const auto& t = std::get<TraditionalMap>(map);
+    require(std::isfinite(t.l_gain), "l_filter gain", t.l_gain, "a finite number");
+  }
+}
+
+/// A = S^-1 (I + P M) (Kalman family, T = I - kappa A) or T = Q (I - L P) (traditional).
+Matrix lifted_core(const TrialMap& map, const TransferFunction& P, Eigen::Index n) {
+  if (n < 2) throw InvalidArgument("trial map: samples " + std::to_string(n) + " must be >= 2");
+  validate_map(map);
+  Matrix out(n, n);
+  Vector e = Vector::Zero(n), a, b, c;
+  if (const auto* k = std::get_if<KalmanMap>(&map)) {
+    LqWeights w;
+    w.zeta = k->zeta;
+    w.H = k->H;
+    const LqOperatorPtr lq = make_lq(k->G, w, n);
+    for (Eigen::Index j = 0; j < n; ++j) {
+      e[j] = 1.0;
+      lq->control(e, a);    // a = -M e_j
+      b = e - P.filter(a);  // (I + P M) e_j
+      lq->solve_S(b, c);
+      out.col(j) = c;
+      e[j] = 0.0;
+    }
+  } else {
+    const auto& t = std::get<TraditionalMap>(map);
+    const SignalOperatorPtr L = shifted_filter(t.l_gain, t.l_shift, n);
+    const SignalOperatorPtr Q = t.Hq ? zero_phase_filter(*t.Hq, n) : nullptr;
+    for (Eigen::Index j = 0; j < n; ++j) {
+      e[j] = 1.0;
+      b = e - L->apply(P.filter(e));
+      out.col(j) = Q ? Q->apply(b) : b;
+      e[j] = 0.0;
+    }
+  }
+  return out;
+}
+
+double largest_singular_value(const Matrix& T) {
+  Eigen::BDCSVD<Matrix> svd(T);  // singular values only
+  return svd.singularValues()(0);
+}
+
+}  // namespace
+
+std::complex<double> frequency_response(const TransferFunction& G, double omega) {
+  const std::complex<double> q_inv = std::polar(1.0, -omega);
+  return polynomial_at(G.num(), q_inv) / polynomial_at(G.den(), q_inv);
+}
+
+ModelSummary summarize_model(const TransferFunction& G) {
+  ModelSummary s;
+  const std::vector<double>& a = G.den();
+  const Eigen::Index na = static_cast<Eigen::Index>(a.size()) - 1;
+  if (na > 0) {
+    // Companion matrix of z^na + a_1 z^(na-1) + ... + a_na.
+    Matrix C = Matrix::Zero(na, na);
+    for (Eigen::Index i = 0; i < na; ++i) C(0, i) = -a[i + 1];
+    for (Eigen::Index i = 1; i < na; ++i) C(i, i - 1) = 1.0;
+    Eigen::EigenSolver<Matrix> es(C, false);
+    for (Eigen::Index i = 0; i < na; ++i) s.poles.push_back(es.eigenvalues()[i]);
+    std::sort(s.poles.begin(), s.poles.end(), [](auto x, auto y) {
+      if (std::abs(x) != std::abs(y)) return std::abs(x) > std::abs(y);
+      return x.imag() > y.imag();
+    });
+  }
+  s.stable = std::all_of(s.poles.begin(), s.poles.end(), [](auto p) { return std::abs(p) < 1.0; });
+  s.delay = -1;
+  for (std::size_t i = 0; i < G.num().size(); ++i) {
+    if (G.num()[i] != 0.0) {
+      s.delay = static_cast<int>(i);
+      break;
+    }
+  }
+  double bsum = 0.0, asum = 0.0;
+  for (double c : G.num()) bsum += c;
+  for (double c : a) asum += c;
+  s.static_gain = bsum / asum;  // +-inf or NaN for a pole at 1, by IEEE division
+  return s;
+}
+
+Matrix lifted_trial_map(const TrialMap& map, const TransferFunction& P, Eigen::Index n,
+                        double kappa) {
+  require_kappa(kappa, "kappa");
+  Matrix core = lifted_core(map, P, n);
+  if (std::holds_alternative<KalmanMap>(map)) {
+    core *= -kappa;
+    core.diagonal().array() += 1.0;
+  }
+  return core;
+}
+
+std::complex<double> trial_map_response(const TrialMap& map, const TransferFunction& P,
+                                        double omega, double kappa) {
+  const std::complex<double> p = frequency_response(P, omega);
+  if (const auto* k = std::get_if<KalmanMap>(&map)) {
+    const std::complex<double> g = frequency_response(k->G, omega);
+    const double h2 = k->H ? std::norm(frequency_response(*k->H, omega)) : 1.0;
+    const std::complex<double> m = k->zeta * h2 * std::conj(g);
+    const double s = 1.0 + k->zeta * h2 * std::norm(g);
+    return 1.0 - kappa * (1.0 + p * m) / s;
+  }
+  const auto& t = std::get<TraditionalMap>(map);
+  const double q = t.Hq ? std::norm(frequency_response(*t.Hq, omega)) : 1.0;
+  const std::complex<double> l = t.l_gain * std::polar(1.0, omega * t.l_shift);
+  return q * (1.0 - l * p);
+}
+
+const char* to_string(MapMethod method) {
+  return method == MapMethod::lifted ? "lifted" : "frequency";
+}
+
+MapReport analyse_lifted(const TrialMap& map, const TransferFunction& P, Eigen::Index n) {
+  MapReport r;
+  r.method = MapMethod::lifted;
+  const Matrix core = lifted_core(map, P, n);
+  if (const auto* k = std::get_if<KalmanMap>(&map)) {
+    // T(kappa) = I - kappa A: the eigenvalues of T are 1 - kappa lambda(A), one decomposition
+    // serves every kappa.
+    Eigen::EigenSolver<Matrix> es(core, false);
+    const Eigen::VectorXcd lambda = es.eigenvalues();
+    r.rho = -1.0;
+    r.norm = -1.0;
+    for (double kappa : {k->kappa_min, k->kappa_max}) {
+      const double rho = (1.0 - kappa * lambda.array()).abs().maxCoeff();
+      if (rho > r.rho) {
+        r.rho = rho;
+        r.kappa_rho = kappa;
+      }
+      Matrix T = -kappa * core;
+      T.diagonal().array() += 1.0;
+      const double norm = largest_singular_value(T);
+      if (norm > r.norm) {
+        r.norm = norm;
+        r.kappa_norm = kappa;
+      }
+      if (k->kappa_min == k->kappa_max) break;
+    }
+    return r;
+  }
+  Eigen::EigenSolver<Matrix> es(core, false);
+  r.rho = es.eigenvalues().cwiseAbs().maxCoeff();
+  r.norm = largest_singular_value(core);
+  return r;
+}
+
+MapReport analyse_frequency(const TrialMap& map, const TransferFunction& P, int points) {
+  validate_map(map);
+  if (points < 16) {
+    throw InvalidArgument("frequency analysis: points " + std::to_string(points) +
+                          " must be at least 16");
+  }
+  MapReport r;
+  r.method = MapMethod::frequency;
+  r.norm = -1.0;
+  std::vector<double> kappas{1.0};
+  if (const auto* k = std::get_if<KalmanMap>(&map)) kappas = {k->kappa_min, k->kappa_max};
+  const double step = std::numbers::pi / (points - 1);
+  for (double kappa : kappas) {
+    auto f = [&](double w) { return std::abs(trial_map_response(map, P, w, kappa)); };
+    std::vector<double> v(points);
+    for (int i = 0; i < points; ++i) v[i] = f(step * i);
+    // Refine around the largest local maxima of the grid (lightly damped poles make narrow
+    // peaks between grid points): golden-section search on [w_{i-1}, w_{i+1}].
+    std::vector<int> peaks;
+    for (int i = 0; i < points; ++i) {
+      const bool left = i == 0 || v[i] >= v[i - 1];
+      const bool right = i == points - 1 || v[i] >= v[i + 1];
+      if (left && right) peaks.push_back(i);
+    }
+    std::sort(peaks.begin(), peaks.end(), [&](int a, int b) { return v[a] > v[b]; });
+    if (peaks.size() > 8) peaks.resize(8);
+    for (int i : peaks) {
+      double lo = step * std::max(0, i - 1), hi = step * std::min(points - 1, i + 1);
+      const double g = (std::sqrt(5.0) - 1.0) / 2.0;
+      double x1 = hi - g * (hi - lo), x2 = lo + g * (hi - lo), f1 = f(x1), f2 = f(x2);
+      for (int it = 0; it < 60; ++it) {
+        if (f1 > f2) {
+          hi = x2;
+          x2 = x1;
+          f2 = f1;
+          x1 = hi - g * (hi - lo);
+          f1 = f(x1);
+        } else {
+          lo = x1;
+          x1 = x2;
+          f1 = f2;
+          x2 = lo + g * (hi - lo);
+          f2 = f(x2);
+        }
+      }
+      const double best_w = f1 > f2 ? x1 : x2;
+      const double best = std::max({f1, f2, v[i]});
+      if (best > r.norm) {
+        r.norm = best;
+        r.kappa_norm = kappa;
+        r.omega_norm = best == v[i] ? step * i : best_w;
+      }
+    }
+  }
+  r.rho = r.norm;
+  r.kappa_rho = r.kappa_norm;
+  return r;
+}
+
+MapReport analyse_trial_map(const TrialMap& map, const TransferFunction& P, Eigen::Index n,
+                            std::optional<MapMethod> method) {
+  const MapMethod m =
+      method.value_or(n <= kLiftedMaxSamples ? MapMethod::lifted : MapMethod::frequency);
+  return m == MapMethod::lifted ? analyse_lifted(map, P, n) : analyse_frequency(map, P);
+}
+
+}  // namespace ilc
