@@ -2,6 +2,7 @@
 // commands live in src/commands.cpp, the mathematics in the ilc library.
 #include "commands.hpp"
 #include "errors.hpp"
+#include "workflow.hpp"
 
 #include <CLI/CLI.hpp>
 
@@ -105,6 +106,8 @@ int main(int argc, char** argv) {
     c_experiment->add_flag("--paper-models", experiment.paper_models, "Use the paper's identified models");
   }
 
+  const WorkflowDispatch workflow = add_workflow_commands(app);  // excite, identify, noise, check, plot
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -120,6 +123,7 @@ int main(int argc, char** argv) {
   }
 
   try {
+    if (const auto status = workflow(std::cout, std::cerr)) return *status;
     if (c_init->parsed()) return run_init(init, std::cout, std::cerr);
     if (c_update->parsed()) return run_update(update, std::cout, std::cerr);
     if (c_history->parsed()) return run_history(history, std::cout, std::cerr);

@@ -1,7 +1,7 @@
 # Tests of the ilc tool: unit tests of the CSV code, and end-to-end tests that run the `ilc`
 # executable as a user would (learning against a simulated plant, SIGKILL during updates,
 # every bad input).
-add_executable(ilc_app_tests tool.cpp test_csv.cpp test_job.cpp test_learning.cpp test_crash.cpp test_bad_input.cpp)
+add_executable(ilc_app_tests tool.cpp test_csv.cpp test_job.cpp test_learning.cpp test_crash.cpp test_bad_input.cpp test_workflow.cpp)
 target_include_directories(ilc_app_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(ilc_app_tests PRIVATE ilc_app GTest::gtest GTest::gtest_main ilc_warnings)
 target_compile_definitions(ilc_app_tests PRIVATE ILC_EXE="$<TARGET_FILE:ilc_cli>")

@@ -1,0 +1,828 @@
+#include "workflow.hpp"
+
+#include <spawn.h>
+#include <sys/wait.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <ilc/analysis.hpp>
+#include <ilc/butterworth.hpp>
+#include <ilc/design.hpp>
+#include <ilc/excitation.hpp>
+#include <ilc/identification.hpp>
+#include <ilc/noise.hpp>
+#include <memory>
+#include <numbers>
+#include <ostream>
+#include <set>
+#include <sstream>
+
+#include "csv.hpp"
+#include "errors.hpp"
+#include "files.hpp"
+#include "job.hpp"
+#include "numbers.hpp"
+#include "store.hpp"
+
+extern char** environ;
+
+namespace ilc::app {
+namespace {
+
+namespace fs = std::filesystem;
+using Eigen::VectorXd;
+
+/// Rethrows library argument errors as input errors with a context.
+template <class F>
+auto library_call(const std::string& context, F&& f) {
+  try {
+    return f();
+  } catch (const ilc::InvalidArgument& e) {
+    throw InputError(context + ": " + e.what());
+  }
+}
+
+std::string trim(std::string_view s) {
+  const auto b = s.find_first_not_of(" \t\r");
+  if (b == std::string_view::npos) return {};
+  const auto e = s.find_last_not_of(" \t\r");
+  return std::string(s.substr(b, e - b + 1));
+}
+
+std::vector<std::string> split(std::string_view s, char sep) {
+  std::vector<std::string> out;
+  std::size_t start = 0;
+  for (;;) {
+    const auto pos = s.find(sep, start);
+    out.push_back(trim(s.substr(start, pos == std::string_view::npos ? pos : pos - start)));
+    if (pos == std::string_view::npos) return out;
+    start = pos + 1;
+  }
+}
+
+std::string join(const std::vector<std::string>& v, const char* sep = ", ") {
+  std::string s;
+  for (std::size_t i = 0; i < v.size(); ++i) s += (i ? sep : "") + v[i];
+  return s;
+}
+
+/// A signal file whose axes are the columns of its header (a leading time column aside), and
+/// whose length is its number of data rows. parse_signals checks everything else.
+struct SignalFile {
+  std::vector<std::string> axes;
+  std::vector<VectorXd> columns;
+};
+
+SignalFile read_any_signals(const fs::path& path, std::optional<Eigen::Index> samples = {}) {
+  const std::string text = read_file(path);
+  SignalFile f;
+  const auto eol = text.find('\n');
+  for (std::string& name : split(std::string_view(text).substr(0, eol), ','))
+    if (!(f.axes.empty() && name == "time")) f.axes.push_back(name);
+  Eigen::Index rows = 0;
+  if (eol != std::string::npos) {
+    std::istringstream in(text.substr(eol + 1));
+    for (std::string line; std::getline(in, line);) rows += !trim(line).empty();
+  }
+  try {
+    f.columns = parse_signals(text, path.string(), f.axes, samples.value_or(rows));
+  } catch (const InputError& e) {
+    // The length comes from the first file here, not from a job.
+    std::string m = e.what();
+    if (const auto pos = m.find(" (samples in the job)"); pos != std::string::npos)
+      m.replace(pos, 21, samples ? " (the rows of the first file)" : "");
+    throw InputError(m);
+  }
+  return f;
+}
+
+std::string number_list(const std::vector<double>& v) {
+  std::string s = "[";
+  for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + format_number(v[i]);
+  return s + "]";
+}
+
+std::string json_list(const std::vector<double>& v) {
+  std::string s = "[";
+  for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + json_number(v[i]);
+  return s + "]";
+}
+
+std::string json_list(const VectorXd& v) {
+  return json_list(std::vector<double>(v.data(), v.data() + v.size()));
+}
+
+/// The model's coefficients in powers of q^-1 with the delay's leading zeros (the job file's form).
+std::string model_text(const ilc::TransferFunction& G) {
+  return "{num: " + number_list(G.num()) + ", den: " + number_list(G.den()) + "}";
+}
+
+std::string complex_text(std::complex<double> z) {
+  if (z.imag() == 0.0) return format_number(z.real());
+  std::ostringstream os;
+  os.precision(6);
+  os << z.real() << (z.imag() < 0 ? "-" : "+") << std::abs(z.imag()) << "i";
+  return os.str();
+}
+
+std::string short_number(double v) {
+  std::ostringstream os;
+  os.precision(6);
+  os << v;
+  return os.str();
+}
+
+void require_option(bool ok, const std::string& option, const std::string& value,
+                    const std::string& expected) {
+  if (!ok) throw InputError(option + " " + value + ": out of range, expected " + expected);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Running the plotting script.
+
+std::string plot_python() {
+  if (const char* p = std::getenv("ILC_PYTHON"); p && *p) return p;
+#ifdef ILC_PLOT_PYTHON
+  return ILC_PLOT_PYTHON;
+#else
+  return {};
+#endif
+}
+
+std::string plot_script() {
+  if (const char* p = std::getenv("ILC_PLOT_SCRIPT"); p && *p) return p;
+#ifdef ILC_PLOT_SCRIPT
+  return ILC_PLOT_SCRIPT;
+#else
+  return {};
+#endif
+}
+
+/// Runs `python plot_learning.py KIND DATA OUTDIR`; throws Failure when it does not succeed.
+void run_plot_script(const std::string& kind, const fs::path& data, const fs::path& dir) {
+  const std::string python = plot_python(), script = plot_script();
+  if (python.empty())
+    throw Failure(
+        "plot: no Python interpreter with matplotlib and numpy was found when ilc was built; "
+        "set ILC_PYTHON");
+  std::vector<std::string> args = {python, script, kind, data.string(), dir.string()};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  if (::posix_spawnp(&pid, python.c_str(), nullptr, nullptr, argv.data(), environ) != 0)
+    throw Failure("plot: cannot run " + python + " (set ILC_PYTHON to a python3 with matplotlib)");
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0)
+    throw Failure("plot: " + python + " " + script + " " + kind + " failed (exit status " +
+                  std::to_string(WIFEXITED(status) ? WEXITSTATUS(status) : -1) + ")");
+}
+
+void make_directory(const fs::path& dir, const std::string& option) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec || !fs::is_directory(dir))
+    throw InputError(option + " " + dir.string() + ": cannot create the directory (" +
+                     ec.message() + ")");
+}
+
+// ---------------------------------------------------------------------------------------------
+// ilc excite
+
+struct ExciteOptions {
+  long samples = 0;
+  double amplitude = 0.0;
+  std::string kind;
+  double band = 1.0;
+  std::uint64_t seed = 1;
+  std::string axes;
+  fs::path out;
+  std::optional<double> sample_time;
+};
+
+int run_excite(const ExciteOptions& o, std::ostream& out) {
+  require_option(o.samples >= 2, "--samples", std::to_string(o.samples), "an integer >= 2");
+  require_option(std::isfinite(o.amplitude) && o.amplitude > 0, "--amplitude",
+                 format_number(o.amplitude), "a bound > 0 on |u|");
+  require_option(std::isfinite(o.band) && o.band > 0 && o.band <= 1, "--band",
+                 format_number(o.band), "a fraction of Nyquist in (0, 1]");
+  if (o.sample_time)
+    require_option(std::isfinite(*o.sample_time) && *o.sample_time > 0, "--sample-time",
+                   format_number(*o.sample_time), "seconds > 0");
+  const std::vector<std::string> axes = split(o.axes, ',');
+  std::set<std::string> seen;
+  for (const auto& a : axes) {
+    if (a.empty())
+      throw InputError("--axes '" + o.axes +
+                       "': empty axis name, expected names separated by commas");
+    if (!seen.insert(a).second)
+      throw InputError("--axes '" + o.axes + "': axis '" + a + "' given twice");
+  }
+  ilc::ExcitationOptions e;
+  e.samples = o.samples;
+  e.amplitude = o.amplitude;
+  e.kind = o.kind == "prbs"    ? ilc::ExcitationKind::prbs
+           : o.kind == "steps" ? ilc::ExcitationKind::steps
+                               : ilc::ExcitationKind::multisine;
+  e.band = o.band;
+  e.seed = o.seed;
+  std::vector<VectorXd> columns;
+  for (std::size_t i = 0; i < axes.size(); ++i)
+    columns.push_back(
+        library_call("excite", [&] { return ilc::excitation(e, static_cast<int>(i)); }));
+  write_signals(o.out, axes, columns, o.sample_time);
+  out << "wrote " << o.out.string() << ": " << o.kind << ", " << o.samples
+      << " samples, |u| <= " << format_number(o.amplitude) << ", band " << format_number(o.band)
+      << " of Nyquist, axes " << join(axes) << "\n";
+  return exit_ok;
+}
+
+// ---------------------------------------------------------------------------------------------
+// ilc identify
+
+struct IdentifyOptions {
+  fs::path input, output;
+  std::string order;
+  int delay = 1;
+  std::optional<std::string> axis;
+  bool json = false;
+  double band = 1.0;
+  int error_order = 0;  ///< 0: min(30, N / 4)
+};
+
+int run_identify(const IdentifyOptions& o, std::ostream& out) {
+  const std::vector<std::string> parts = split(o.order, ',');
+  auto order_value = [&](const std::string& s, const char* what, long low) {
+    const auto v = parse_integer(s);
+    if (parts.size() != 2 || !v || *v < low || *v > 100)
+      throw InputError("--order '" + o.order + "': " + what + " '" + s +
+                       "' is not valid, expected NA,NB with NA in 0..100 and NB in 1..100");
+    return static_cast<int>(*v);
+  };
+  if (parts.size() != 2)
+    throw InputError("--order '" + o.order + "': expected NA,NB (two integers)");
+  ilc::ArxOrders orders{order_value(parts[0], "NA", 0), order_value(parts[1], "NB", 1), o.delay};
+  require_option(o.delay >= 0 && o.delay <= 100, "--delay", std::to_string(o.delay),
+                 "an integer in 0..100");
+  require_option(std::isfinite(o.band) && o.band > 0 && o.band <= 1, "--band",
+                 format_number(o.band), "a fraction of Nyquist in (0, 1]");
+  require_option(o.error_order >= 0 && o.error_order <= 1000, "--error-order",
+                 std::to_string(o.error_order), "an integer in 1..1000 (0: automatic)");
+  const SignalFile u = read_any_signals(o.input);
+  const SignalFile y = read_any_signals(o.output, u.columns.empty() ? 0 : u.columns[0].size());
+  std::vector<std::string> axes = o.axis ? std::vector<std::string>{*o.axis} : u.axes;
+  auto index_in = [&](const SignalFile& f, const std::string& a, const fs::path& p) {
+    const auto it = std::find(f.axes.begin(), f.axes.end(), a);
+    if (it == f.axes.end())
+      throw InputError(p.string() + ": no column '" + a + "', expected one of " + join(f.axes));
+    return static_cast<std::size_t>(it - f.axes.begin());
+  };
+  std::string json = "[";
+  for (std::size_t i = 0; i < axes.size(); ++i) {
+    const std::string& a = axes[i];
+    const VectorXd& ua = u.columns[index_in(u, a, o.input)];
+    const VectorXd& ya = y.columns[index_in(y, a, o.output)];
+    const std::string context = o.input.string() + ", " + o.output.string() + ": axis " + a;
+    const ilc::ArxResult r =
+        library_call(context, [&] { return ilc::identify_arx(ua, ya, orders); });
+    if (o.json) {
+      json += std::string(i ? ", " : "") + "{\"axis\": " + json_string(a) +
+              ", \"num\": " + json_list(r.model.num()) + ", \"den\": " + json_list(r.model.den()) +
+              ", \"fit_percent\": " + json_number(r.fit_percent) +
+              ", \"residual_variance\": " + json_number(r.residual_variance) + "}";
+      continue;
+    }
+    out << a << ":\n";
+    out << "  model: " << model_text(r.model) << "\n";
+    out << "  fit_percent: " << short_number(r.fit_percent)
+        << "            # NRMSE fit of the simulated output from rest (compare, horizon inf)\n";
+    out << "  prediction_fit_percent: " << short_number(r.prediction_fit_percent)
+        << "  # one step ahead\n";
+    out << "  residual_variance: " << format_number(r.residual_variance) << "\n";
+    const long N = static_cast<long>(ua.size());
+    const int m = o.error_order ? o.error_order : static_cast<int>(std::min<long>(30, N / 4));
+    if (m < 1 || N < 2 * m) {
+      out << "  model_error: not estimated (" << N << " samples, a FIR of order " << m << " needs "
+          << 2 * m << ")\n";
+      continue;
+    }
+    const ilc::ModelErrorModel e = library_call(context, [&] {
+      return ilc::model_error_model(r.model, ua, ya, {m, 2.0});
+    });
+    const ilc::ModelErrorBound b = ilc::relative_error_bound(e, r.model);
+    const double with = ilc::max_in_band(b, o.band, true),
+                 without = ilc::max_in_band(b, o.band, false);
+    out << "  model_error: " << short_number(with)
+        << "  # max |G0 - G|/|G| for w <= " << format_number(o.band)
+        << " of Nyquist, 2 sd margin (estimate " << short_number(without) << "; FIR order " << m
+        << ")\n";
+    std::vector<double> scaled = r.model.num();
+    for (double& c : scaled) c *= 1.0 + with;
+    std::string num = join(
+        [&] {
+          std::vector<std::string> s;
+          for (double c : scaled) s.push_back(format_number(c));
+          return s;
+        }(),
+        ",");
+    std::vector<std::string> den;
+    for (double c : r.model.den()) den.push_back(format_number(c));
+    out << "  check_plant: " << a << "=" << num << "/" << join(den, ",")
+        << "  # the model scaled by 1 + model_error\n";
+  }
+  if (o.json) out << json << "]\n";
+  return exit_ok;
+}
+
+// ---------------------------------------------------------------------------------------------
+// ilc noise
+
+struct NoiseOptions {
+  std::vector<fs::path> measured;
+  bool json = false;
+};
+
+int run_noise(const NoiseOptions& o, std::ostream& out) {
+  if (o.measured.size() < 2)
+    throw InputError("--measured: " + std::to_string(o.measured.size()) +
+                     " file given, expected at least 2 trials run with the same input");
+  const SignalFile first = read_any_signals(o.measured[0]);
+  std::vector<std::vector<VectorXd>> trials{first.columns};
+  for (std::size_t i = 1; i < o.measured.size(); ++i)
+    trials.push_back(read_any_signals(o.measured[i], first.columns[0].size()).columns);
+  std::string json = "[";
+  if (!o.json) out << "axis  r_n  degrees  relative_std\n";
+  for (std::size_t a = 0; a < first.axes.size(); ++a) {
+    std::vector<ilc::Vector> y;
+    for (const auto& t : trials) y.push_back(t[a]);
+    const ilc::NoiseEstimate e = library_call("noise: axis " + first.axes[a],
+                                              [&] { return ilc::estimate_noise_variance(y); });
+    if (o.json)
+      json += std::string(a ? ", " : "") + "{\"axis\": " + json_string(first.axes[a]) +
+              ", \"r_n\": " + json_number(e.r_n) + ", \"degrees\": " + std::to_string(e.degrees) +
+              ", \"relative_std\": " + json_number(e.relative_std) + "}";
+    else
+      out << first.axes[a] << "  " << format_number(e.r_n) << "  " << e.degrees << "  "
+          << short_number(e.relative_std) << "\n";
+  }
+  if (o.json) out << json << "]\n";
+  return exit_ok;
+}
+
+// ---------------------------------------------------------------------------------------------
+// ilc check and ilc design JOB.yaml
+
+struct Plant {
+  std::string axis, text;
+  ilc::TransferFunction P;
+};
+
+std::vector<double> coefficient_list(const std::string& s, const std::string& spec,
+                                     const char* what) {
+  std::vector<double> c;
+  for (const std::string& t : split(s, ',')) {
+    const auto v = parse_number(t);
+    if (!v || !std::isfinite(*v))
+      throw InputError(
+          "--plant '" + spec + "': " + what + " coefficient '" + t +
+          "' is not a finite number, expected comma-separated numbers in powers of q^-1");
+    c.push_back(*v);
+  }
+  return c;
+}
+
+Plant parse_plant(const std::string& spec, const Job& job) {
+  const auto eq = spec.find('='), slash = spec.find('/');
+  if (eq == std::string::npos || slash == std::string::npos || slash < eq)
+    throw InputError("--plant '" + spec +
+                     "': expected AXIS=NUM/DEN, e.g. joint1=0,0.06,0.04/1,-0.9");
+  Plant p{trim(spec.substr(0, eq)), spec.substr(eq + 1), ilc::TransferFunction::gain(1.0)};
+  const auto names = job.axis_names();
+  if (std::find(names.begin(), names.end(), p.axis) == names.end())
+    throw InputError("--plant '" + spec + "': unknown axis '" + p.axis +
+                     "', expected one of the job's axes (" + join(names) + ")");
+  const auto num = coefficient_list(spec.substr(eq + 1, slash - eq - 1), spec, "numerator");
+  const auto den = coefficient_list(spec.substr(slash + 1), spec, "denominator");
+  if (den[0] == 0.0)
+    throw InputError("--plant '" + spec + "': den[0] is 0, expected a nonzero leading coefficient");
+  p.P = ilc::TransferFunction(num, den);
+  return p;
+}
+
+std::string where(const Job& job, const AxisSpec& a, const std::string& key) {
+  const auto it = a.key_lines.find(key);
+  return job.source + ":" + std::to_string(it != a.key_lines.end() ? it->second : a.line) + ": " +
+         a.label;
+}
+
+/// kappa range of a Kalman-family axis: [kappa_inf, 1] (adaptive, kalman), the fixed kappa.
+std::pair<double, double> kappa_range(const AxisSpec& a) {
+  if (a.algorithm == AlgorithmKind::fixed_gain) return {a.kappa, a.kappa};
+  return {ilc::kappa_infinity(a.r_n, a.r_delta_d), 1.0};
+}
+
+void print_model_summary(const ilc::TransferFunction& G, std::ostream& out) {
+  const ilc::ModelSummary s = ilc::summarize_model(G);
+  std::vector<std::string> poles;
+  for (auto p : s.poles)
+    poles.push_back(complex_text(p) + " (|" + short_number(std::abs(p)) + "|)");
+  out << "  model: " << model_text(G) << "\n";
+  out << "  poles: " << (poles.empty() ? std::string("none") : join(poles))
+      << (s.stable ? ", stable" : ", NOT stable") << "\n";
+  out << "  delay: " << s.delay << " samples; static gain: " << short_number(s.static_gain) << "\n";
+}
+
+/// p_inf, kappa_inf, the kappa range and the data-free sequence of a Kalman-family axis.
+void print_kalman_summary(const Job& job, const AxisSpec& a, std::ostream& out) {
+  const auto [kmin, kmax] = kappa_range(a);
+  if (a.r_delta_d > 0) {
+    out << "  p_inf: " << format_number(ilc::p_infinity(a.r_n, a.r_delta_d))
+        << "; kappa_inf: " << format_number(ilc::kappa_infinity(a.r_n, a.r_delta_d)) << "\n";
+  } else {
+    out << "  p_inf: 0; kappa_inf: 0 (r_delta_d = 0: the filter stops learning)\n";
+  }
+  out << "  kappa range: [" << short_number(kmin) << ", " << short_number(kmax) << "]\n";
+  if (a.algorithm != AlgorithmKind::fixed_gain) {
+    std::vector<std::string> seq;
+    for (long k = 0; k < 10; ++k) {
+      const double p = ilc::p_after(k, a.p0, a.r_n, a.r_delta_d);
+      seq.push_back(short_number(ilc::kappa_of(p, a.r_n)));
+    }
+    out << "  data-free kappa_k, k = 0..9: " << join(seq) << "\n";
+  }
+  out << "  noise floor |z|_2 = sqrt(n r_n): "
+      << short_number(std::sqrt(static_cast<double>(job.samples) * a.r_n)) << "\n";
+}
+
+struct CheckOptions {
+  fs::path job;
+  std::vector<std::string> plants;
+  bool json = false;
+  std::optional<fs::path> plot;
+  std::string method = "auto";
+  std::optional<double> band;
+};
+
+ilc::TrialMap trial_map(const AxisSpec& a) {
+  if (a.algorithm == AlgorithmKind::traditional) {
+    ilc::TraditionalMap t;
+    if (a.q_filter) t.Hq = ilc::butterworth(a.q_filter->order, a.q_filter->cutoff);
+    t.l_gain = a.l_gain;
+    t.l_shift = a.l_shift;
+    return t;
+  }
+  const auto [kmin, kmax] = kappa_range(a);
+  ilc::KalmanMap k{ilc::TransferFunction(a.num, a.den), a.zeta, std::nullopt, kmin, kmax};
+  if (a.weight_filter) k.H = ilc::butterworth(a.weight_filter->order, a.weight_filter->cutoff);
+  return k;
+}
+
+int run_check(const CheckOptions& o, std::ostream& out, std::ostream& err, bool with_maps) {
+  const Job job = parse_job(read_file(o.job), o.job.string());
+  std::vector<Plant> plants;
+  for (const auto& s : o.plants) plants.push_back(parse_plant(s, job));
+  if (o.band)
+    require_option(std::isfinite(*o.band) && *o.band > 0 && *o.band <= 1, "--band",
+                   format_number(*o.band), "a fraction of Nyquist in (0, 1]");
+  std::optional<ilc::MapMethod> method;
+  if (o.method == "lifted") method = ilc::MapMethod::lifted;
+  if (o.method == "frequency") method = ilc::MapMethod::frequency;
+  std::vector<std::string> warnings;
+  std::string json = "[", plot = "{\"samples\": " + std::to_string(job.samples) + ", \"axes\": [";
+  bool first_json = true;
+  for (std::size_t ai = 0; ai < job.axes.size(); ++ai) {
+    const AxisSpec& a = job.axes[ai];
+    const bool kalman = a.algorithm != AlgorithmKind::traditional;
+    if (!o.json) out << a.name << " (" << to_string(a.algorithm) << "):\n";
+    std::optional<ilc::TransferFunction> G;
+    if (kalman) {
+      G = ilc::TransferFunction(a.num, a.den);
+      if (!o.json) {
+        print_model_summary(*G, out);
+        print_kalman_summary(job, a, out);
+      }
+      if (a.algorithm == AlgorithmKind::adaptive && a.delta_g == 0.0)
+        warnings.push_back(
+            where(job, a, "algorithm") +
+            ": algorithm adaptive with delta_g 0 is the kalman algorithm (r_Delta,k = r_delta_d); "
+            "delta_g > 0 makes kappa rise when u changes");
+    } else if (!o.json) {
+      out << "  Q: "
+          << (a.q_filter ? "Butterworth order " + std::to_string(a.q_filter->order) + ", cutoff " +
+                               format_number(a.q_filter->cutoff)
+                         : std::string("identity"))
+          << "; L: " << format_number(a.l_gain) << " q^" << a.l_shift << "\n";
+    }
+    const std::optional<FilterSpec>& filter = kalman ? a.weight_filter : a.q_filter;
+    if (o.band && filter && filter->cutoff > *o.band)
+      warnings.push_back(where(job, a, kalman ? "weight_filter" : "q_filter") + ": cutoff " +
+                         format_number(filter->cutoff) + " is above the band " +
+                         format_number(*o.band) + " where the model was identified");
+    if (!with_maps) continue;
+    std::vector<std::pair<std::string, ilc::TransferFunction>> cases;
+    if (G) cases.emplace_back("model", *G);
+    for (const auto& p : plants)
+      if (p.axis == a.name) cases.emplace_back(p.text, p.P);
+    if (cases.empty() && !o.json)
+      out << "  no model in the job for algorithm traditional: give --plant " << a.name
+          << "=NUM/DEN to check it\n";
+    const ilc::TrialMap map =
+        library_call(where(job, a, "algorithm"), [&] { return trial_map(a); });
+    const auto [kmin, kmax] = kalman ? kappa_range(a) : std::pair<double, double>{NAN, NAN};
+    std::optional<bool> model_monotonic;
+    std::string plot_plants;
+    for (const auto& [name, P] : cases) {
+      if (!kalman) {
+        const int delay = ilc::summarize_model(P).delay;
+        if (a.l_shift < delay)
+          warnings.push_back(where(job, a, "l_filter") + ": l_filter shift " +
+                             std::to_string(a.l_shift) + " is shorter than the delay " +
+                             std::to_string(delay) + " of plant " + name);
+      }
+      const ilc::MapReport r = library_call(where(job, a, "algorithm") + ": plant " + name, [&] {
+        return ilc::analyse_trial_map(map, P, job.samples, method);
+      });
+      if (name == "model")
+        model_monotonic = r.monotonic();
+      else if (model_monotonic && *model_monotonic && !r.monotonic())
+        warnings.push_back(where(job, a, "algorithm") +
+                           ": monotonic for the model but not for plant " + name + " (norm " +
+                           short_number(r.norm) + ")");
+      if (o.json) {
+        json += std::string(first_json ? "" : ", ") + "{\"axis\": " + json_string(a.name) +
+                ", \"plant\": " + json_string(name) +
+                ", \"method\": " + json_string(ilc::to_string(r.method)) +
+                ", \"rho\": " + json_number(r.rho) + ", \"norm\": " + json_number(r.norm) +
+                ", \"converges\": " + (r.converges() ? "true" : "false") +
+                ", \"monotonic\": " + (r.monotonic() ? "true" : "false") +
+                ", \"kappa_min\": " + json_number(kmin) + ", \"kappa_max\": " + json_number(kmax) +
+                "}";
+        first_json = false;
+      } else {
+        out << "  plant " << name << ": method " << ilc::to_string(r.method) << ", rho "
+            << short_number(r.rho) << ", norm " << short_number(r.norm);
+        if (kalman) out << " (at kappa " << short_number(r.kappa_norm) << ")";
+        out << ": " << (r.converges() ? "converges" : "DOES NOT CONVERGE") << ", "
+            << (r.monotonic() ? "monotonic" : "not monotonic") << "\n";
+      }
+      if (o.plot) {
+        constexpr int points = 512;
+        std::vector<double> w(points), t_lo(points), t_hi(points), rel(points);
+        for (int i = 0; i < points; ++i) {
+          w[i] = std::numbers::pi * i / (points - 1);
+          t_lo[i] = std::abs(ilc::trial_map_response(map, P, w[i], kalman ? kmin : 1.0));
+          t_hi[i] = std::abs(ilc::trial_map_response(map, P, w[i], kalman ? kmax : 1.0));
+          rel[i] =
+              G ? std::abs(ilc::frequency_response(P, w[i]) - ilc::frequency_response(*G, w[i])) /
+                      std::abs(ilc::frequency_response(*G, w[i]))
+                : NAN;
+        }
+        for (double& x : w) x /= std::numbers::pi;
+        plot_plants +=
+            std::string(plot_plants.empty() ? "" : ", ") + "{\"plant\": " + json_string(name) +
+            ", \"frequency\": " + json_list(w) + ", \"t_kappa_min\": " + json_list(t_lo) +
+            ", \"t_kappa_max\": " + json_list(t_hi) + ", \"relative_error\": " + json_list(rel) +
+            ", \"norm\": " + json_number(r.norm) +
+            ", \"method\": " + json_string(ilc::to_string(r.method)) + "}";
+      }
+    }
+    if (o.plot)
+      plot += std::string(ai ? ", " : "") + "{\"axis\": " + json_string(a.name) +
+              ", \"algorithm\": " + json_string(std::string(to_string(a.algorithm))) +
+              ", \"kappa_min\": " + json_number(kmin) + ", \"kappa_max\": " + json_number(kmax) +
+              ", \"cutoff\": " + json_number(filter ? filter->cutoff : NAN) +
+              ", \"band\": " + json_number(o.band.value_or(NAN)) + ", \"plants\": [" + plot_plants +
+              "]}";
+  }
+  if (o.json) out << json << "]\n";
+  for (const auto& w : warnings) err << "warning: " << w << "\n";
+  if (o.plot) {
+    make_directory(*o.plot, "--plot");
+    const fs::path data = *o.plot / "check-data.json";
+    write_file_atomic(data, plot + "]}\n");
+    run_plot_script("check", data, *o.plot);
+    if (!o.json) out << "figures: " << o.plot->string() << "\n";
+  }
+  return exit_ok;
+}
+
+// ---------------------------------------------------------------------------------------------
+// ilc plot
+
+struct PlotOptions {
+  fs::path store;
+  fs::path out;
+  std::string trials;
+};
+
+int run_plot(const PlotOptions& o, std::ostream& out) {
+  Store store(o.store);
+  const Job job = parse_job(store.job_yaml(), store.job_source());
+  const std::vector<VectorXd> refs = store.references();
+  std::vector<HistoryRow> rows = store.history();
+  std::erase_if(rows, [](const HistoryRow& r) { return r.trial.abandoned; });
+  if (rows.empty())
+    throw InputError(o.store.string() +
+                     ": no trials recorded yet, expected at least one `ilc update`");
+  long last = 0;
+  for (const auto& r : rows) last = std::max(last, r.trial.iteration);
+  std::vector<long> chosen{0};
+  if (last != 0) chosen.push_back(last);
+  if (!o.trials.empty()) {
+    for (const std::string& t : split(o.trials, ',')) {
+      const auto k = parse_integer(t);
+      if (!k || *k < 0 || *k > last)
+        throw InputError("--trials '" + o.trials + "': trial '" + t +
+                         "' is not recorded, expected integers in 0.." + std::to_string(last));
+      if (std::find(chosen.begin(), chosen.end(), *k) == chosen.end())
+        chosen.push_back(static_cast<long>(*k));
+    }
+  }
+  const int naxes = static_cast<int>(job.axes.size());
+  std::vector<std::vector<VectorXd>> errors(naxes);
+  for (long k : chosen) {
+    const auto info = store.trial_at(k);
+    if (!info)
+      throw InputError("--trials: trial " + std::to_string(k) + " is not in " + o.store.string());
+    const std::vector<AxisRecord> rec = store.load(info->trial, naxes, true);
+    for (int a = 0; a < naxes; ++a)
+      errors[a].push_back(refs[a].size() ? VectorXd(rec[a].measured - refs[a]) : rec[a].measured);
+  }
+  std::string data = "{\"samples\": " + std::to_string(job.samples) +
+                     ", \"sample_time\": " + json_number(job.sample_time.value_or(NAN)) +
+                     ", \"axes\": [";
+  for (int a = 0; a < naxes; ++a) {
+    const AxisSpec& s = job.axes[a];
+    const bool kalman = s.algorithm != AlgorithmKind::traditional;
+    std::vector<double> it, n2, ninf, kappa, p, free_kappa, free_p;
+    for (const auto& r : rows) {
+      if (r.axis != a) continue;
+      it.push_back(static_cast<double>(r.trial.iteration));
+      n2.push_back(r.norm_2);
+      ninf.push_back(r.norm_inf);
+      kappa.push_back(r.kappa.value_or(NAN));
+      p.push_back(r.p.value_or(NAN));
+    }
+    if (kalman) {
+      for (long k = 0; k <= last; ++k) {
+        const double pk = s.algorithm == AlgorithmKind::fixed_gain
+                              ? NAN
+                              : ilc::p_after(k, s.p0, s.r_n, s.r_delta_d);
+        free_p.push_back(pk);
+        free_kappa.push_back(s.algorithm == AlgorithmKind::fixed_gain ? s.kappa
+                                                                      : ilc::kappa_of(pk, s.r_n));
+      }
+    }
+    data += std::string(a ? ", " : "") + "{\"axis\": " + json_string(s.name) +
+            ", \"algorithm\": " + json_string(std::string(to_string(s.algorithm))) +
+            ", \"noise_floor\": " +
+            json_number(kalman ? std::sqrt(static_cast<double>(job.samples) * s.r_n) : NAN) +
+            ", \"iteration\": " + json_list(it) + ", \"norm_2\": " + json_list(n2) +
+            ", \"norm_inf\": " + json_list(ninf) + ", \"kappa\": " + json_list(kappa) +
+            ", \"p\": " + json_list(p) + ", \"free_kappa\": " + json_list(free_kappa) +
+            ", \"free_p\": " + json_list(free_p) + ", \"errors\": [";
+    for (std::size_t c = 0; c < chosen.size(); ++c)
+      data += std::string(c ? ", " : "") + "{\"iteration\": " + std::to_string(chosen[c]) +
+              ", \"z\": " + json_list(errors[a][c]) + "}";
+    data += "]}";
+  }
+  data += "]}\n";
+  make_directory(o.out, "--out");
+  const fs::path file = o.out / "plot-data.json";
+  write_file_atomic(file, data);
+  run_plot_script("learning", file, o.out);
+  out << "figures: " << o.out.string() << " (trials " <<
+      [&] {
+        std::vector<std::string> s;
+        for (long k : chosen) s.push_back(std::to_string(k));
+        return join(s, ",");
+      }()
+      << " of 0.." << last << ")\n";
+  return exit_ok;
+}
+
+}  // namespace
+
+WorkflowDispatch add_workflow_commands(CLI::App& app) {
+  auto excite = std::make_shared<ExciteOptions>();
+  auto* c_excite =
+      app.add_subcommand("excite", "Write an input for the identification trial, within +-A");
+  c_excite->add_option("--samples", excite->samples, "Samples n")->required()->type_name("N");
+  c_excite->add_option("--amplitude", excite->amplitude, "Bound A on |u|")
+      ->required()
+      ->type_name("A");
+  c_excite->add_option("--kind", excite->kind, "prbs | steps | multisine")
+      ->required()
+      ->check(CLI::IsMember({"prbs", "steps", "multisine"}));
+  c_excite->add_option("--band", excite->band, "Upper band edge, a fraction of Nyquist in (0, 1]")
+      ->capture_default_str();
+  c_excite->add_option("--seed", excite->seed, "Random seed")->capture_default_str();
+  c_excite->add_option("--axes", excite->axes, "Column names, comma separated")
+      ->required()
+      ->type_name("A,B");
+  c_excite->add_option("--out", excite->out, "The CSV file to write")
+      ->required()
+      ->type_name("U.csv");
+  c_excite->add_option("--sample-time", excite->sample_time, "Also write a time column (seconds)");
+
+  auto identify = std::make_shared<IdentifyOptions>();
+  auto* c_identify =
+      app.add_subcommand("identify", "ARX models of each axis from an identification trial");
+  c_identify->add_option("--input", identify->input, "The input applied (CSV)")
+      ->required()
+      ->type_name("U.csv");
+  c_identify->add_option("--output", identify->output, "The output measured (CSV)")
+      ->required()
+      ->type_name("Y.csv");
+  c_identify->add_option("--order", identify->order, "ARX orders NA,NB")
+      ->required()
+      ->type_name("NA,NB");
+  c_identify->add_option("--delay", identify->delay, "Input delay NK in samples")
+      ->capture_default_str();
+  c_identify->add_option("--axis", identify->axis, "Identify only this axis");
+  c_identify
+      ->add_option("--band", identify->band,
+                   "Band (fraction of Nyquist) for the model-error maximum")
+      ->capture_default_str();
+  c_identify
+      ->add_option("--error-order", identify->error_order,
+                   "FIR order of the model-error model (0: min(30, N/4))")
+      ->capture_default_str();
+  c_identify->add_flag("--json", identify->json,
+                       "A JSON list of {axis, num, den, fit_percent, residual_variance}");
+
+  auto noise = std::make_shared<NoiseOptions>();
+  auto* c_noise =
+      app.add_subcommand("noise", "r_n per axis from repeated trials with the same input");
+  c_noise->add_option("--measured", noise->measured, "Two or more measured outputs (CSV)")
+      ->required()
+      ->expected(1, -1);
+  c_noise->add_flag("--json", noise->json, "A JSON list of {axis, r_n, degrees, relative_std}");
+
+  auto check = std::make_shared<CheckOptions>();
+  auto* c_check = app.add_subcommand(
+      "check", "Check a job's design: model, Kalman gains, convergence on plants");
+  c_check->add_option("job", check->job, "The job file")->required()->type_name("JOB.yaml");
+  c_check
+      ->add_option("--plant", check->plants,
+                   "A true plant AXIS=NUM/DEN (powers of q^-1), repeatable")
+      ->type_name("AXIS=NUM/DEN");
+  c_check->add_flag("--json", check->json,
+                    "A JSON list of {axis, plant, method, rho, norm, converges, monotonic, "
+                    "kappa_min, kappa_max}");
+  c_check
+      ->add_option("--plot", check->plot, "Draw |T(e^iw)| per axis and plant into this directory")
+      ->type_name("DIR");
+  c_check
+      ->add_option("--method", check->method,
+                   "auto (lifted up to 1000 samples) | lifted | frequency")
+      ->check(CLI::IsMember({"auto", "lifted", "frequency"}))
+      ->capture_default_str();
+  c_check->add_option("--band", check->band,
+                      "The band where the models were identified (fraction of Nyquist)");
+
+  auto plot = std::make_shared<PlotOptions>();
+  auto* c_plot = app.add_subcommand("plot", "PNG figures of the learning recorded in a store");
+  c_plot->add_option("--store", plot->store, "The store")->required()->type_name("STORE.db");
+  c_plot->add_option("--out", plot->out, "The directory for the figures")
+      ->required()
+      ->type_name("DIR");
+  c_plot->add_option("--trials", plot->trials, "Trials to draw besides the first and the last")
+      ->type_name("K,...");
+
+  // The job-file form of `ilc design`.
+  auto design_job = std::make_shared<fs::path>();
+  CLI::App* c_design = app.get_subcommand("design");
+  CLI::Option* o_job =
+      c_design->add_option("job", *design_job, "A job file: print its per-axis design summary")
+          ->type_name("JOB.yaml");
+  CLI::Option* o_rn = c_design->get_option("--r-n");
+  o_rn->required(false);
+
+  return [=](std::ostream& out, std::ostream& err) -> std::optional<int> {
+    if (c_excite->parsed()) return run_excite(*excite, out);
+    if (c_identify->parsed()) return run_identify(*identify, out);
+    if (c_noise->parsed()) return run_noise(*noise, out);
+    if (c_check->parsed()) return run_check(*check, out, err, true);
+    if (c_plot->parsed()) return run_plot(*plot, out);
+    if (c_design->parsed()) {
+      if (o_job->count()) {
+        if (o_rn->count() || c_design->get_option("--r-delta-d")->count() ||
+            c_design->get_option("--kappa-inf")->count())
+          throw InputError(
+              "design: give a job file or --r-n with --r-delta-d / --kappa-inf, not both");
+        CheckOptions c;
+        c.job = *design_job;
+        return run_check(c, out, err, false);
+      }
+      if (!o_rn->count())
+        throw InputError("design: --r-n is required (or give a job file: ilc design JOB.yaml)");
+    }
+    return std::nullopt;
+  };
+}
+
+}  // namespace ilc::app
