@@ -119,12 +119,14 @@ def check(data, outdir):
                 ls, mk = STYLES[i % len(STYLES)]
                 i += 1
                 label = f"{p['plant']}" + (f", kappa = {ax[which]:.3g}" if which else "")
-                a1.semilogy(w, finite(p[key]), ls=ls, marker=mk, markevery=40, label=label)
+                # Linear: on the model at kappa = 1, T = 0 up to rounding, which a log axis blows up.
+                a1.plot(w, finite(p[key]), ls=ls, marker=mk, markevery=(5 * i, 40), label=label)
         a1.axhline(1.0, color="k", lw=1.5, label="1 (monotonic below)")
+        a1.set_ylim(bottom=0.0)
         a1.set_ylabel(r"$|T(e^{i\omega})|$")
         a1.set_title(f"{name} ({ax['algorithm']}): trial-to-trial map")
         a1.grid(True, which="both", alpha=0.3)
-        a1.legend(fontsize=8)
+        a1.legend(fontsize=7, loc="best", framealpha=0.8)
         j = 0
         for p in ax["plants"]:
             rel = finite(p["relative_error"])
