@@ -9,9 +9,10 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 
 # The sources without crash points, compiled once for both builds of the tool.
-add_library(ilc_app_objects OBJECT src/csv.cpp src/job.cpp src/numbers.cpp src/sqlite.cpp src/store.cpp)
+add_library(ilc_app_objects OBJECT src/csv.cpp src/job.cpp src/numbers.cpp src/sqlite.cpp src/store.cpp
+            src/workflow.cpp)
 target_include_directories(ilc_app_objects PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(ilc_app_objects PUBLIC ilc::ilc yaml-cpp SQLite::SQLite3 Threads::Threads PkgConfig::XXHASH PRIVATE ilc_warnings)
+target_link_libraries(ilc_app_objects PUBLIC ilc::ilc yaml-cpp SQLite::SQLite3 Threads::Threads PkgConfig::XXHASH CLI11::CLI11 PRIVATE ilc_warnings)
 target_compile_definitions(ilc_app_objects PUBLIC ILC_APP_VERSION="${PROJECT_VERSION}")
 
 # Where `ilc experiment` looks in the build tree (only when the running ilc is the one built
@@ -23,6 +24,21 @@ set(ILC_APP_DEFINITIONS ILC_TOOL_BUILD_DIR="${CMAKE_CURRENT_BINARY_DIR}"
 add_library(ilc_app STATIC ${ILC_APP_SOURCES} $<TARGET_OBJECTS:ilc_app_objects>)
 target_link_libraries(ilc_app PUBLIC ilc_app_objects PRIVATE ilc_warnings)
 target_compile_definitions(ilc_app PRIVATE ${ILC_APP_DEFINITIONS})
+# `ilc plot` and `ilc check --plot` run scripts/plot_learning.py with the first python3 on PATH
+# that imports matplotlib and numpy (ILC_PYTHON overrides it at run time).
+if(NOT ILC_PLOT_PYTHON)
+  string(REPLACE ":" ";" _ilc_path_dirs "$ENV{PATH}")
+  foreach(_dir IN LISTS _ilc_path_dirs)
+    if(NOT ILC_PLOT_PYTHON AND EXISTS "${_dir}/python3")
+      execute_process(COMMAND "${_dir}/python3" -c "import matplotlib, numpy" RESULT_VARIABLE _rc OUTPUT_QUIET ERROR_QUIET)
+      if(_rc EQUAL 0)
+        set(ILC_PLOT_PYTHON "${_dir}/python3" CACHE FILEPATH "python3 with matplotlib and numpy for ilc plot")
+      endif()
+    endif()
+  endforeach()
+endif()
+set_source_files_properties(src/workflow.cpp PROPERTIES COMPILE_DEFINITIONS
+  "ILC_PLOT_PYTHON=\"${ILC_PLOT_PYTHON}\";ILC_PLOT_SCRIPT=\"${PROJECT_SOURCE_DIR}/scripts/plot_learning.py\"")
 
 add_executable(ilc_cli main.cpp)
 set_target_properties(ilc_cli PROPERTIES OUTPUT_NAME ilc)

@@ -2,6 +2,8 @@
 // commands live in src/commands.cpp, the mathematics in the ilc library.
 #include <unistd.h>
 
+#include "workflow.hpp"
+
 #include <CLI/CLI.hpp>
 #include <cstdlib>
 #include <cstring>
@@ -180,6 +182,8 @@ int main(int argc, char** argv) {
       ->allow_extras()
       ->prefix_command();
 
+  const WorkflowDispatch workflow = add_workflow_commands(app);  // excite, identify, noise, check, plot
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -195,6 +199,7 @@ int main(int argc, char** argv) {
   }
 
   try {
+    if (const auto status = workflow(std::cout, std::cerr)) return *status;
     if (c_init->parsed()) return run_init(init, std::cout, std::cerr);
     if (c_update->parsed()) return run_update(update, std::cout, std::cerr);
     if (c_history->parsed()) return run_history(history, std::cout, std::cerr);

@@ -2,9 +2,12 @@
 #pragma once
 
 #include "ilc/algorithms.hpp"
+#include "ilc/analysis.hpp"
 #include "ilc/axis.hpp"
 #include "ilc/butterworth.hpp"
 #include "ilc/design.hpp"
+#include "ilc/excitation.hpp"
+#include "ilc/identification.hpp"
 #include "ilc/lifted.hpp"
 #include "ilc/limits.hpp"
 #include "ilc/lq.hpp"
