@@ -85,7 +85,10 @@ endif()
 # --- Python bindings (python/, issue 12): `import ilc` with numpy. On by default for the
 # top-level project when pybind11 and an interpreter that imports numpy are found; needs the
 # tool's library (job file, store), so ILC_BUILD_APP too.
-include(${PROJECT_SOURCE_DIR}/python/FindIlcPython.cmake)
+set(ILC_PYTHON_DEFAULT OFF)
+if((ILC_TOP_LEVEL OR ILC_BUILD_PYTHON) AND EXISTS ${PROJECT_SOURCE_DIR}/python/FindIlcPython.cmake)
+  include(${PROJECT_SOURCE_DIR}/python/FindIlcPython.cmake)
+endif()
 option(ILC_BUILD_PYTHON "Build the Python package (pybind11, numpy)" ${ILC_PYTHON_DEFAULT})
 if(ILC_BUILD_PYTHON)
   add_subdirectory(python)

@@ -12,6 +12,9 @@ endif()
 # The module is a shared object: the static libraries it links must be position independent.
 # (Set here rather than in their own CMake files; ilc has it already.)
 set_target_properties(ilc ilc_app PROPERTIES POSITION_INDEPENDENT_CODE ON)
+if(TARGET ilc_app_objects)  # the sources of ilc_app, compiled once as an object library
+  set_target_properties(ilc_app_objects PROPERTIES POSITION_INDEPENDENT_CODE ON)
+endif()
 if(TARGET ilc_robot)
   set_target_properties(ilc_robot PROPERTIES POSITION_INDEPENDENT_CODE ON)
 endif()

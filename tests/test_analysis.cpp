@@ -29,7 +29,7 @@ Matrix dense_map(const TrialMap& map, const TransferFunction& P, Eigen::Index n,
   }
   const auto& t = std::get<TraditionalMap>(map);
   const Matrix Q = t.Hq ? Matrix(t.Hq->lifted(n) * t.Hq->lifted(n).transpose()) : I;
-  return Q * (I - shift_gain(t.l_gain, t.l_shift, n) * Pl);
+  return Q * (I - shifted_matrix(t.l_gain, t.l_shift, n) * Pl);
 }
 
 double dense_rho(const Matrix& T) {

@@ -20,14 +20,4 @@ Matrix zero_phase_matrix(const TransferFunction& h, Eigen::Index n);
 /// @throws InvalidArgument "L gain inf must be a finite number".
 Matrix shifted_matrix(double gain, int shift, Eigen::Index n);
 
-/// Old names of zero_phase_matrix and shifted_matrix.
-[[deprecated("use zero_phase_matrix")]] inline Matrix zero_phase(const TransferFunction& h,
-                                                                 Eigen::Index n) {
-  return zero_phase_matrix(h, n);
-}
-[[deprecated("use shifted_matrix")]] inline Matrix shift_gain(double gain, int shift,
-                                                              Eigen::Index n) {
-  return shifted_matrix(gain, shift, n);
-}
-
 }  // namespace ilc

@@ -53,10 +53,10 @@ from ._ilc import (  # noqa: F401  (re-exported)
     p_next,
     paper,
     r_delta_d_for_kappa,
-    shift_gain,
+    shifted_matrix,
     shifted_filter,
     simulate,
-    zero_phase,
+    zero_phase_matrix,
     zero_phase_filter,
 )
 

@@ -167,6 +167,8 @@ class PyStore {
       d["r_delta"] = opt(h.r_delta);
       d["norm_inf"] = h.norm_inf;
       d["norm_2"] = h.norm_2;
+      d["clipped"] = h.clipped;
+      d["diverging"] = h.diverging;
       out.append(std::move(d));
     }
     return out;
@@ -283,7 +285,7 @@ Bad or missing stores raise ValueError with the tool's message.)doc")
       .def("history", &PyStore::history,
            "One dict per recorded trial and axis with exactly the keys of `ilc history --json`: "
            "iteration, axis, "
-           "kappa, p, r_delta, norm_inf, norm_2 (None where there is no value).")
+           "kappa, p, r_delta, norm_inf, norm_2 (None where there is no value), clipped, diverging.")
       .def("iterations", &PyStore::iterations, "The recorded (not abandoned) trials k, in order.")
       .def("trial", &PyStore::trial, py::arg("k"),
            "Trial k per axis: {axis: {'measured', 'applied', 'u_next', 'z_hat_next'}} as `ilc "

@@ -197,9 +197,9 @@ equals scipy.signal.butter(order, cutoff). Section V-C uses order 2, cutoff 0.2 
       "lower_toeplitz",
       [](const DoubleArray& c) { return lower_toeplitz(to_vector(c, "first_column")); },
       py::arg("first_column"), "The lower-triangular Toeplitz matrix with this first column.");
-  m.def("zero_phase", &zero_phase, py::arg("h"), py::arg("n"),
+  m.def("zero_phase_matrix", &zero_phase_matrix, py::arg("h"), py::arg("n"),
         "The lifted zero-phase filter H H^T over n samples.");
-  m.def("shift_gain", &shift_gain, py::arg("gain"), py::arg("shift"), py::arg("n"),
+  m.def("shifted_matrix", &shifted_matrix, py::arg("gain"), py::arg("shift"), py::arg("n"),
         "The lifted L = gain q^shift: (L e)(t) = gain e(t + shift), e = 0 outside 0..n-1 (L of "
         "(14)).");
 

@@ -106,8 +106,8 @@ int main() {
   put("G.filter_adjoint", G.filter_adjoint(x));
   put("G.dc_gain", {G.dc_gain()});
   put("lower_toeplitz", ilc::lower_toeplitz(signal(5, 1)));
-  put("zero_phase", ilc::zero_phase(ilc::paper::weight_filter(), 6));
-  put("shift_gain", ilc::shift_gain(0.9, 4, 8));
+  put("zero_phase_matrix", ilc::zero_phase_matrix(ilc::paper::weight_filter(), 6));
+  put("shifted_matrix", ilc::shifted_matrix(0.9, 4, 8));
 
   // The LQ operators of Section V-C on both backends.
   for (auto [name, backend] : {std::pair{"structured", ilc::Backend::structured},

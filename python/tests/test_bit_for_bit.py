@@ -56,8 +56,8 @@ def test_filters_and_systems(check):
     check("G.filter_adjoint", G.filter_adjoint(x))
     check("G.dc_gain", G.dc_gain())
     check("lower_toeplitz", ilc.lower_toeplitz(signal(5, 1)))
-    check("zero_phase", ilc.zero_phase(ilc.paper.weight_filter(), 6))
-    check("shift_gain", ilc.shift_gain(0.9, 4, 8))
+    check("zero_phase_matrix", ilc.zero_phase_matrix(ilc.paper.weight_filter(), 6))
+    check("shifted_matrix", ilc.shifted_matrix(0.9, 4, 8))
 
 
 @pytest.mark.parametrize("backend", ["structured", "dense"])

@@ -94,8 +94,9 @@ def test_stepping_the_jobs_algorithm_reproduces_the_tool(store):
             report = alg.step(state, t["measured"] - r, applied=t["applied"])
             assert state == s.state(k, axis=axis)
             row = next(h for h in history if h["iteration"] == k and h["axis"] == axis)
-            assert {key: getattr(report, key) for key in row if key not in ("axis",)} == \
-                {key: v for key, v in row.items() if key != "axis"}
+            report_keys = [key for key in row if key not in ("axis", "clipped", "diverging")]
+            assert {key: getattr(report, key) for key in report_keys} == \
+                {key: row[key] for key in report_keys}
     # joint1 has u_max: the output written is the clipped u_{k+1}, the state keeps the computed one
     clipped = 0
     for k in range(TRIALS):

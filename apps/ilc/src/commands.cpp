@@ -515,7 +515,9 @@ int run_history(const HistoryOptions& o, std::ostream& out, std::ostream&) {
       out << "  {\"iteration\": " << h.trial.iteration << ", \"axis\": " << json_string(h.axis_name)
           << ", \"kappa\": " << num(h.kappa) << ", \"p\": " << num(h.p)
           << ", \"r_delta\": " << num(h.r_delta) << ", \"norm_inf\": " << json_number(h.norm_inf)
-          << ", \"norm_2\": " << json_number(h.norm_2) << "}";
+          << ", \"norm_2\": " << json_number(h.norm_2)
+          << ", \"clipped\": " << (h.clipped ? "true" : "false")
+          << ", \"diverging\": " << (h.diverging ? "true" : "false") << "}";
     }
     out << (first ? "]\n" : "\n]\n");
     return exit_ok;

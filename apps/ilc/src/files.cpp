@@ -260,9 +260,18 @@ StoreLock::StoreLock(const std::filesystem::path& store, std::ostream& err) {
   path_ = real;
   path_ += ".lock";
   fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | O_NOFOLLOW, 0644);
-  if (fd_ < 0)
-    throw Failure(store.string() + ": cannot open its lock file " + path_.string() + " (" +
-                  errno_text() + ")");
+  if (fd_ < 0) {
+    // No write access where the store lives is the user's to fix (exit 2), like a read-only
+    // store file; anything else is a failure.
+    const int e = errno;
+    const std::string why = std::strerror(e);
+    if (e == EACCES || e == EROFS || e == EPERM)
+      throw InputError(store.string() +
+                       ": cannot open the store for reading and writing (its lock file " +
+                       path_.string() + ": " + why + "), expected write access to the store's directory");
+    throw Failure(store.string() + ": cannot open its lock file " + path_.string() + " (" + why +
+                  ")");
+  }
   auto try_lock = [&] {
     struct flock fl {};
     fl.l_type = F_WRLCK;

@@ -24,9 +24,9 @@ std::optional<long long> parse_integer(std::string_view text);
 std::string json_number(double v);
 /// A JSON string literal.
 std::string json_string(std::string_view s);
-/// Text from a file or the user made safe for a one-line message: printable ASCII and UTF-8
-/// kept; control bytes, NUL and DEL written as \xNN, with \t, \r, \n and \\ for tab, carriage
-/// return, newline and the backslash itself (so that the escaped text is unambiguous).
+/// Text from a file or the user made safe for a one-line message: control bytes (NUL, tab,
+/// newline, escape, DEL, ...) become \xNN; everything else, UTF-8 included, is kept. Escaping
+/// twice gives the same text as once, so a reader's message may be escaped again by main.
 std::string escape_for_message(std::string_view s);
 
 }  // namespace ilc::app

@@ -147,14 +147,16 @@ TEST(CsvStrict, MessagesEscapeControlBytesAndNuls) {
   EXPECT_EQ(header_msg,
             "x.csv:1:3: unknown column 'b\\x01\\x1b[2J', expected one of the job's axes (a, b)");
   const std::string nul_msg = message_of(std::string("a,b\n1,2\0\t\r9\n", 12), {"a", "b"}, 1);
-  EXPECT_EQ(nul_msg, "x.csv:2:3: '2\\x00\\t\\r9' is not a number, expected a decimal number");
+  EXPECT_EQ(nul_msg, "x.csv:2:3: '2\\x00\\x09\\x0d9' is not a number, expected a decimal number");
   for (const auto& m : {header_msg, nul_msg})
     for (char c : m) EXPECT_FALSE(static_cast<unsigned char>(c) < 0x20 || c == 0x7f) << m;
   // Axis names from the job are escaped as well.
   EXPECT_EQ(message_of("a\n1\n", {"a", "b\x07"}, 1),
             "x.csv:1:1: missing column 'b\\x07' for axis b\\x07, expected a header line naming the "
             "columns (a, b\\x07)");
-  EXPECT_EQ(escape_for_message(std::string("a\\b\0\x7f\xc3\xa9", 7)), "a\\\\b\\x00\\x7f\xc3\xa9");
+  EXPECT_EQ(escape_for_message(std::string("a\\b\0\x7f\xc3\xa9", 7)), "a\\b\\x00\\x7f\xc3\xa9");
+  // Idempotent: main escapes every message again.
+  EXPECT_EQ(escape_for_message(escape_for_message(std::string("a\0b", 3))), "a\\x00b");
 }
 
 }  // namespace

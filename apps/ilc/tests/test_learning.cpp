@@ -191,7 +191,12 @@ TEST(Learning, FourAxesOverManyTrialsReproduceTheLibraryBitForBit) {
   }
   // Each object has exactly the documented keys.
   EXPECT_NE(r.out.find("{\"iteration\": 0, \"axis\": \"joint1\", \"kappa\": "), std::string::npos);
-  EXPECT_EQ(std::regex_search(r.out, std::regex("\"norm_2\": [^}]*,")), false);
+  // ... ending with the safety status: norm_2, clipped, diverging and nothing after them.
+  EXPECT_EQ(std::regex_search(r.out, std::regex("\"diverging\": [^}]*,")), false);
+  EXPECT_EQ(std::regex_search(r.out, std::regex("\"norm_2\": [^,}]*, \"clipped\": (true|false), "
+                                                "\"diverging\": (true|false)\\}")),
+            true)
+      << r.out;
 
   // Export gives back the trial's signals bit for bit.
   r = run_ilc({"export", "--store", "s.db", "--iteration", "24", "--out", "exp"}, dir.path());
@@ -268,6 +273,17 @@ TEST(Learning, DuplicatesForceRollbackAndWatchdog) {
   }
   EXPECT_NE(last_err.find("has grown for 3 consecutive trials"), std::string::npos) << last_err;
   EXPECT_NE(run_ilc({"history", "--store", "s.db"}, dir.path()).out.find("diverging"), std::string::npos);
+  // history --json carries the watchdog's status per trial: trials 0 and 1 are not diverging,
+  // trial 3 (growth for 3 trials >= diverge_after 2) is.
+  {
+    const std::string json = run_ilc({"history", "--store", "s.db", "--json"}, dir.path()).out;
+    const auto row = [&](int k) {
+      const auto at = json.find("{\"iteration\": " + std::to_string(k) + ",");
+      return at == std::string::npos ? std::string() : json.substr(at, json.find('}', at) - at);
+    };
+    EXPECT_NE(row(0).find("\"clipped\": false, \"diverging\": false"), std::string::npos) << json;
+    EXPECT_NE(row(3).find("\"diverging\": true"), std::string::npos) << json;
+  }
 
   // The same data again: not recorded, the same u written again.
   auto r = run_ilc({"update", "--store", "s.db", "--measured", "y.csv", "--out", "again.csv"}, dir.path());
