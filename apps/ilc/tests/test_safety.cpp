@@ -159,20 +159,38 @@ TEST(Output, InitAndRollbackNeverReplaceTheStore) {
 }
 
 TEST(Output, UnwritableDirectoryIsRefusedBeforeAnythingIsRecorded) {
-  if (::geteuid() == 0)
-    GTEST_SKIP() << "root writes into any directory: this case needs an unprivileged user";
+  // Root writes into any directory, so the update runs as the unprivileged user nobody (when
+  // the test runs as root): the store, its directory and the measured file are theirs to use,
+  // the output directory ro is not.
   ScratchDir dir;
   make_store(dir);
-  fs::create_directory(dir / "ro");
-  fs::permissions(dir / "ro", fs::perms::owner_read | fs::perms::owner_exec);
   write_text(dir / "y2.csv", ramp_csv(0.25));
+  fs::create_directory(dir / "ro");
+  fs::create_directory(dir / "logs");
+  fs::permissions(dir.path(), fs::perms::all);
+  fs::permissions(dir / "logs", fs::perms::all);
+  for (const auto& entry : fs::directory_iterator(dir.path()))
+    if (entry.is_regular_file())
+      fs::permissions(entry.path(), fs::perms::owner_read | fs::perms::owner_write |
+                                        fs::perms::group_read | fs::perms::group_write |
+                                        fs::perms::others_read | fs::perms::others_write);
+  fs::permissions(dir / "ro", fs::perms::owner_read | fs::perms::owner_exec |
+                                  fs::perms::group_read | fs::perms::group_exec |
+                                  fs::perms::others_read | fs::perms::others_exec);
   const std::string before = read_text(dir / "s.db");
-  auto r = run_ilc({"update", "--store", "s.db", "--measured", "y2.csv", "--out", "ro/u.csv"},
-                   dir.path());
+  auto r = run_ilc_unprivileged(
+      {"update", "--store", "s.db", "--measured", "y2.csv", "--out", "ro/u.csv"}, dir.path(),
+      dir / "logs");
   fs::permissions(dir / "ro", fs::perms::owner_all);
   EXPECT_EQ(r.status, 2) << r.err;
   EXPECT_NE(r.err.find("directory ro is not writable"), std::string::npos) << r.err;
   EXPECT_EQ(read_text(dir / "s.db"), before);
+  // The same update with a writable output directory goes through as that user: the refusal
+  // above was the directory's, not the user's.
+  r = run_ilc_unprivileged(
+      {"update", "--store", "s.db", "--measured", "y2.csv", "--out", "logs/u.csv"}, dir.path(),
+      dir / "logs");
+  EXPECT_EQ(r.status, 0) << r.err;
 }
 
 TEST(Output, ASymlinkIsWrittenThroughAndStaysALink) {

@@ -1,6 +1,7 @@
 #include "tool.hpp"
 
 #include <fcntl.h>
+#include <grp.h>
 #include <gtest/gtest.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -150,6 +151,36 @@ std::vector<Eigen::VectorXd> read_csv(const fs::path& path, const std::vector<st
              << "first difference at sample " << i << ": " << app::format_number(a[i]) << " vs "
              << app::format_number(b[i]);
   return ::testing::AssertionSuccess();
+}
+
+Result run_ilc_unprivileged(const std::vector<std::string>& args, const fs::path& dir,
+                            const fs::path& out_dir) {
+  std::vector<std::string> full = {ILC_EXE};
+  full.insert(full.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : full) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  const std::string out = (out_dir / "stdout").string(), err = (out_dir / "stderr").string();
+  const bool root = ::geteuid() == 0;
+  pid_t pid = ::fork();
+  if (pid == 0) {
+    int o = ::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0666);
+    int e = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0666);
+    if (o < 0 || e < 0 || ::dup2(o, 1) < 0 || ::dup2(e, 2) < 0) ::_exit(126);
+    if (root && (::setgroups(0, nullptr) != 0 || ::setgid(65534) != 0 || ::setuid(65534) != 0))
+      ::_exit(125);
+    if (::chdir(dir.c_str()) != 0) ::_exit(124);
+    ::execv(ILC_EXE, argv.data());
+    ::_exit(127);
+  }
+  int ws = 0;
+  while (::waitpid(pid, &ws, 0) < 0 && errno == EINTR) {
+  }
+  Result r;
+  if (WIFEXITED(ws)) r.status = WEXITSTATUS(ws);
+  r.out = read_text(out);
+  r.err = read_text(err);
+  return r;
 }
 
 }  // namespace ilc::test

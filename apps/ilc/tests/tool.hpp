@@ -39,6 +39,12 @@ struct Result {
 Result run_ilc(const std::vector<std::string>& args, const fs::path& dir,
                const std::vector<std::string>& env = {}, const std::string& exe = ILC_EXE);
 
+/// Runs the Release `ilc args...` in dir as the unprivileged user nobody (65534) when the test
+/// runs as root (root ignores file modes), else as the current user; its stdout and stderr go to
+/// files in out_dir, which that user must be able to write.
+Result run_ilc_unprivileged(const std::vector<std::string>& args, const fs::path& dir,
+                            const fs::path& out_dir);
+
 /// The test build of the tool with the ILC_FAULT crash points (the Release ilc has none).
 inline const std::string ilc_with_faults = ILC_FAULT_EXE;
 
