@@ -534,7 +534,11 @@ int run_check(const CheckOptions& o, std::ostream& out, std::ostream& err, bool 
     const auto [kmin, kmax] = kalman ? kappa_range(a) : std::pair<double, double>{NAN, NAN};
     std::optional<bool> model_monotonic;
     std::string plot_plants;
-    for (const auto& [name, P] : cases) {
+    for (const auto& plant_case : cases) {
+      // Named references, not a structured binding: clang 14 (the fuzz build) cannot capture
+      // a structured binding in the lambda below.
+      const std::string& name = plant_case.first;
+      const ilc::TransferFunction& P = plant_case.second;
       if (!kalman) {
         const int delay = ilc::summarize_model(P).delay;
         if (a.l_shift < delay)
