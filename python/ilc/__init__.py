@@ -5,59 +5,91 @@ The names follow the C++ library (include/ilc/*.hpp): TransferFunction, butterwo
 make_lq, KalmanOptions, KalmanIlc (Algorithm 1 and its fixed-gain and Kalman variants),
 FullCovarianceIlc ((6a)-(6c)), TraditionalIlc ((14)), the design helpers of Section III
 (p_infinity, kappa_infinity, r_delta_d_for_kappa, ...), estimate_noise_variance, simulate, and
-ilc.paper (the design of Section V-C). ilc.Job reads job files with the tool's parser and
-ilc.Store reads a store written by `ilc update`. InputLimits, DivergenceWatchdog and AxisLearner
-are the library's front-end pieces: z = y - r, the applied input, limits and watchdog per axis.
+ilc.paper (the design of Section V-C).
+
+The design workflow: identify_arx and model_error_model (identification), excitation (the
+identification trial's input), estimate_noise_variance (r_n), and the analysis that `ilc check`
+runs (summarize_model, KalmanMap / TraditionalMap, lifted_trial_map, trial_map_response,
+analyse_trial_map -> MapReport).
+
+ilc.Job reads job files with the tool's parser and ilc.Store reads a store written by
+`ilc update`. InputLimits, DivergenceWatchdog and AxisLearner are the library's front-end pieces:
+z = y - r, the applied input, limits and watchdog per axis; Job.learner(axis) builds the axis's
+AxisLearner as `ilc update` does.
 
 Library errors (bad parameters, wrong lengths, NaN) raise ValueError with the library's message.
 """
 
 from ._ilc import (  # noqa: F401  (re-exported)
+    ArxOrders,
+    ArxResult,
     AxisLearner,
     AxisState,
     AxisUpdate,
     ClipReport,
     DivergenceWatchdog,
-    InputLimits,
-    WatchdogOptions,
-    WatchdogState,
-    WatchdogVerdict,
+    ExcitationOptions,
     FullCovarianceIlc,
+    InputLimits,
     Job,
     KalmanIlc,
+    KalmanMap,
     KalmanOptions,
     LearningAlgorithm,
     LearningState,
     LqOperator,
     LqWeights,
+    MapReport,
+    ModelErrorBound,
+    ModelErrorModel,
+    ModelErrorOptions,
+    ModelSummary,
     NoiseEstimate,
     SignalOperator,
     Store,
     TraditionalIlc,
+    TraditionalMap,
     TransferFunction,
     TrialRecord,
     TrialReport,
+    WatchdogOptions,
+    WatchdogState,
+    WatchdogVerdict,
+    analyse_frequency,
+    analyse_lifted,
+    analyse_trial_map,
     butterworth,
     causal_filter,
     estimate_noise_variance,
+    excitation,
+    frequency_response,
+    identify_arx,
     iterations_until_kappa_below,
     kappa_infinity,
     kappa_of,
+    kLiftedMaxSamples,
+    lifted_trial_map,
     lower_toeplitz,
     make_dense_lq,
     make_lq,
     matrix_operator,
+    max_in_band,
+    model_error_model,
+    nrmse_fit_percent,
     p_after,
     p_infinity,
     p_infinity_as_printed,
     p_next,
     paper,
     r_delta_d_for_kappa,
-    shifted_matrix,
+    relative_error_bound,
     shifted_filter,
+    shifted_matrix,
     simulate,
-    zero_phase_matrix,
+    summarize_model,
+    trial_map_response,
     zero_phase_filter,
+    zero_phase_matrix,
 )
 
 import sys as _sys

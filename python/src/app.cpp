@@ -7,6 +7,7 @@
 #include <errors.hpp>
 #include <files.hpp>
 #include <filesystem>
+#include <ilc/axis.hpp>
 #include <job.hpp>
 #include <memory>
 #include <store.hpp>
@@ -86,6 +87,22 @@ class PyJob {
     return to_numpy(std::move(cols[a]));
   }
 
+  /// The axis's AxisLearner as `ilc update` builds it (apps/ilc/src/commands.cpp, learn_axis):
+  /// the configured algorithm, the reference, u_max / du_max and the watchdog of the job.
+  std::shared_ptr<AxisLearner> learner(const std::string& name) const {
+    const app::AxisSpec& ax = job_.axes[axis_index(job_, name, job_.source)];
+    AxisLearner::Options options;
+    const py::object r = reference(name);
+    if (!r.is_none()) options.reference = to_vector(r.cast<DoubleArray>(), "reference");
+    options.limits.u_max = ax.u_max;
+    options.limits.du_max = ax.du_max;
+    options.watchdog.after = ax.diverge_after;
+    options.watchdog.policy = ax.diverge_policy;
+    std::shared_ptr<const LearningAlgorithm> alg = algorithm(name);
+    py::gil_scoped_release release;
+    return std::make_shared<AxisLearner>(std::move(alg), std::move(options));
+  }
+
   py::dict axis(const std::string& name) const {
     const app::AxisSpec& a = job_.axes[axis_index(job_, name, job_.source)];
     py::dict d;
@@ -114,6 +131,7 @@ class PyJob {
     d["u_max"] = opt(a.u_max);
     d["du_max"] = opt(a.du_max);
     d["diverge_after"] = a.diverge_after;
+    d["diverge_policy"] = std::string(ilc::to_string(a.diverge_policy));
     return d;
   }
 
@@ -263,6 +281,11 @@ A job file parsed and validated by the tool's own parser (docs/job-file.md): the
           "The axis's configured LearningAlgorithm, built as the tool builds it (without the GIL).")
       .def("reference", &PyJob::reference, py::arg("axis"),
            "The axis's reference r (z = y - r), read as `ilc init` reads it, or None.")
+      .def("learner", &PyJob::learner, py::arg("axis"), R"doc(
+The axis's AxisLearner exactly as `ilc update` builds it: the configured algorithm, z = y - r with
+the job's reference, the input limits u_max / du_max and the divergence watchdog (diverge_after,
+diverge_policy). learner.update(state, y) from learner.initial_state() steps the axis as the tool
+does from `ilc init`: the output is the u.csv column `ilc update` writes, bit for bit.)doc")
       .def("axis", &PyJob::axis, py::arg("axis"),
            "The axis's settings as parsed (defaults filled in), a dict.");
 
@@ -282,10 +305,11 @@ Bad or missing stores raise ValueError with the tool's message.)doc")
                          s.references());
           },
           "The job the store was created with (its references as stored).")
-      .def("history", &PyStore::history,
-           "One dict per recorded trial and axis with exactly the keys of `ilc history --json`: "
-           "iteration, axis, "
-           "kappa, p, r_delta, norm_inf, norm_2 (None where there is no value), clipped, diverging.")
+      .def(
+          "history", &PyStore::history,
+          "One dict per recorded trial and axis with exactly the keys of `ilc history --json`: "
+          "iteration, axis, "
+          "kappa, p, r_delta, norm_inf, norm_2 (None where there is no value), clipped, diverging.")
       .def("iterations", &PyStore::iterations, "The recorded (not abandoned) trials k, in order.")
       .def("trial", &PyStore::trial, py::arg("k"),
            "Trial k per axis: {axis: {'measured', 'applied', 'u_next', 'z_hat_next'}} as `ilc "

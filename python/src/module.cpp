@@ -19,6 +19,7 @@ using ilc::python::to_vector;
 namespace ilc::python {
 void bind_app(py::module_& m);
 void bind_safety(py::module_& m);
+void bind_workflow(py::module_& m);
 py::list fields_to_python(const std::vector<NamedField>& fields);
 std::vector<NamedField> fields_from_python(const py::list& list);
 }  // namespace ilc::python
@@ -641,5 +642,6 @@ Delta_d,k ~ N(0, r_delta_d), n_k ~ N(0, r_n) white, seeded. Returns a list of Tr
       "The traditional ILC (14) of Section V-C: Q = H H^T (zero phase), L = 0.9 q^4.");
 
   ilc::python::bind_safety(m);
+  ilc::python::bind_workflow(m);
   ilc::python::bind_app(m);
 }

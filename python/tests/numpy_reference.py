@@ -104,3 +104,53 @@ class DenseFullCovariance:
 def traditional_step(Q, L, u, y):
     """(14): u_{k+1} = Q (u_k + L e_k), e_k = -y_k."""
     return Q @ (u + L @ (-y))
+
+
+def arx_regression(u, y, na, nb, nk):
+    """The ARX regression of System Identification Toolbox's `arx`, written out: the rows t whose
+    regressors [-y(t-1)..-y(t-na), u(t-nk)..u(t-nk-nb+1)] lie inside the record."""
+    start = max(na, nk + nb - 1)
+    rows = [[-y[t - i] for i in range(1, na + 1)] + [u[t - nk - j] for j in range(nb)]
+            for t in range(start, len(y))]
+    return np.array(rows), np.asarray(y[start:], float)
+
+
+def simulate_arx(a, b, nk, u):
+    """y(t) = -a_1 y(t-1) - ... + b_1 u(t-nk) + ... from rest, as a plain loop."""
+    y = np.zeros(len(u))
+    for t in range(len(u)):
+        acc = 0.0
+        for i, ai in enumerate(a, start=1):
+            if t - i >= 0:
+                acc -= ai * y[t - i]
+        for j, bj in enumerate(b):
+            if t - nk - j >= 0:
+                acc += bj * u[t - nk - j]
+        y[t] = acc
+    return y
+
+
+def nrmse_fit(y, y_model):
+    return 100.0 * (1.0 - np.linalg.norm(y - y_model) / np.linalg.norm(y - np.mean(y)))
+
+
+def kalman_trial_map(G, H, zeta, P, kappa, n):
+    """T(kappa) = I - kappa S^-1 (I + P M), S = I + G M, M = H H^T G^T zeta, from lifted matrices
+    built here ((12)-(13) with a true plant P). G, H, P are (num, den) pairs; H may be None."""
+    g, p = lifted(*G, n), lifted(*P, n)
+    hh = np.eye(n) if H is None else lifted(*H, n) @ lifted(*H, n).T
+    M = hh @ g.T * zeta
+    S = np.eye(n) + g @ M
+    return np.eye(n) - kappa * np.linalg.solve(S, np.eye(n) + p @ M)
+
+
+def traditional_trial_map(Hq, gain, s, P, n):
+    """T = Q (I - L P) of (14), Q = H_q H_q^T, L = gain q^s."""
+    q = np.eye(n) if Hq is None else lifted(*Hq, n) @ lifted(*Hq, n).T
+    return q @ (np.eye(n) - shift(gain, s, n) @ lifted(*P, n))
+
+
+def response(num, den, w):
+    """B(e^{-iw}) / A(e^{-iw}) on an array of frequencies."""
+    z = np.exp(-1j * np.asarray(w))
+    return np.polyval(np.asarray(num, float)[::-1], z) / np.polyval(np.asarray(den, float)[::-1], z)

@@ -175,6 +175,79 @@ int main() {
     }
   }
 
+  // The design workflow (python/tests/test_workflow.py): excitation, identification, analysis.
+  {
+    const std::pair<const char*, ilc::ExcitationKind> kinds[] = {
+        {"prbs", ilc::ExcitationKind::prbs},
+        {"steps", ilc::ExcitationKind::steps},
+        {"multisine", ilc::ExcitationKind::multisine}};
+    for (const auto& kind : kinds) {
+      const ilc::ExcitationOptions e{256, 0.7, kind.second, 0.3, 5};
+      for (int channel = 0; channel < 2; ++channel)
+        put(std::string("excitation.") + kind.first + "." + std::to_string(channel),
+            ilc::excitation(e, channel));
+    }
+  }
+  {
+    // y = G0 u + a small exact disturbance, u a PRBS.
+    constexpr Eigen::Index N = 300;
+    const Vector u = ilc::excitation({N, 1.0, ilc::ExcitationKind::prbs, 0.5, 3});
+    const ilc::TransferFunction G0({0.0, 0.06, 0.04}, {1.0, -1.5, 0.7});
+    const Vector y = G0.filter(u) + signal(N, 3) / 1024.0;
+    const std::pair<const char*, ilc::ArxOrders> orders[] = {
+        {"111", {1, 1, 1}}, {"221", {2, 2, 1}}, {"232", {2, 3, 2}}};
+    for (const auto& o : orders) {
+      const ilc::ArxResult r = ilc::identify_arx(u, y, o.second);
+      const std::string key = std::string("arx.") + o.first;
+      put(key + ".num", r.model.num());
+      put(key + ".den", r.model.den());
+      put(key + ".theta", r.theta);
+      put(key + ".fit", {r.fit_percent, r.prediction_fit_percent, r.residual_variance,
+                         static_cast<double>(r.equations)});
+    }
+    const ilc::ArxResult r = ilc::identify_arx(u, y, {2, 2, 1});
+    put("arx.nrmse", {ilc::nrmse_fit_percent(y, r.model.filter(u))});
+    const ilc::TransferFunction G({0.0, 0.1}, {1.0, -0.9});  // a model with error
+    const ilc::ModelErrorModel e = ilc::model_error_model(G, u, y, {10, 2.0});
+    put("model_error.fir", e.fir);
+    put("model_error.covariance", e.covariance);
+    put("model_error.noise", {e.noise_variance, e.sigmas});
+    const ilc::ModelErrorBound b = ilc::relative_error_bound(e, G, 64);
+    put("model_error.frequency", b.frequency);
+    put("model_error.relative", b.relative);
+    put("model_error.upper", b.upper);
+    put("model_error.max_in_band",
+        {ilc::max_in_band(b, 0.5, true), ilc::max_in_band(b, 0.5, false)});
+  }
+  {
+    const ilc::TransferFunction G({0.0, 0.1}, {1.0, -0.9});
+    const ilc::TransferFunction P({0.0, 0.06, 0.04}, {1.0, -1.5, 0.7});
+    const auto z = ilc::frequency_response(P, 0.3);
+    put("frequency_response", {z.real(), z.imag()});
+    const ilc::ModelSummary m = ilc::summarize_model(P);
+    for (std::size_t i = 0; i < m.poles.size(); ++i)
+      put("summary.pole" + std::to_string(i), {m.poles[i].real(), m.poles[i].imag()});
+    put("summary", {m.stable ? 1.0 : 0.0, static_cast<double>(m.delay), m.static_gain});
+    const double kmin = ilc::kappa_infinity(5e-5, 1e-6);
+    const ilc::TrialMap maps[] = {ilc::KalmanMap{G, 1e3, ilc::butterworth(2, 0.2), kmin, 1.0},
+                                  ilc::TraditionalMap{ilc::butterworth(2, 0.2), 0.9, 4}};
+    const char* names[] = {"kalman", "traditional"};
+    for (int i = 0; i < 2; ++i) {
+      const std::string key = std::string("map.") + names[i];
+      put(key + ".T", ilc::lifted_trial_map(maps[i], P, 30, 0.5));
+      const auto t = ilc::trial_map_response(maps[i], P, 0.7, 0.5);
+      put(key + ".response", {t.real(), t.imag()});
+      const ilc::MapReport reports[] = {ilc::analyse_lifted(maps[i], P, 40),
+                                        ilc::analyse_frequency(maps[i], P, 512),
+                                        ilc::analyse_trial_map(maps[i], P, 1500)};
+      const char* methods[] = {"lifted", "frequency", "auto"};
+      for (int j = 0; j < 3; ++j)
+        put(key + "." + methods[j],
+            {reports[j].method == ilc::MapMethod::lifted ? 0.0 : 1.0, reports[j].rho,
+             reports[j].norm, reports[j].kappa_rho, reports[j].kappa_norm, reports[j].omega_norm});
+    }
+  }
+
   // Noise estimate.
   {
     const auto e = ilc::estimate_noise_variance({signal(30, 0), signal(30, 1), signal(30, 2)});

@@ -158,6 +158,67 @@ def test_noise_estimate(check):
     assert (e2.r_n, e2.degrees) == (e.r_n, e.degrees)
 
 
+def test_excitation(check):
+    for kind in ("prbs", "steps", "multisine"):
+        e = ilc.ExcitationOptions(samples=256, amplitude=0.7, kind=kind, band=0.3, seed=5)
+        for channel in range(2):
+            check(f"excitation.{kind}.{channel}", ilc.excitation(e, channel))
+
+
+P2 = ilc.TransferFunction([0.0, 0.06, 0.04], [1.0, -1.5, 0.7])  # lightly damped, a true plant
+
+
+def identification_data():
+    u = ilc.excitation(ilc.ExcitationOptions(samples=300, amplitude=1.0, kind="prbs", band=0.5, seed=3))
+    return u, P2.filter(u) + signal(300, 3) / 1024.0
+
+
+def test_identification(check):
+    u, y = identification_data()
+    for key, (na, nb, nk) in {"111": (1, 1, 1), "221": (2, 2, 1), "232": (2, 3, 2)}.items():
+        r = ilc.identify_arx(u, y, ilc.ArxOrders(na=na, nb=nb, nk=nk))
+        check(f"arx.{key}.num", r.model.num)
+        check(f"arx.{key}.den", r.model.den)
+        check(f"arx.{key}.theta", r.theta)
+        check(f"arx.{key}.fit", [r.fit_percent, r.prediction_fit_percent, r.residual_variance, r.equations])
+    r = ilc.identify_arx(u, y, ilc.ArxOrders(na=2, nb=2, nk=1))
+    check("arx.nrmse", ilc.nrmse_fit_percent(y, r.model.filter(u)))
+    e = ilc.model_error_model(G, u, y, ilc.ModelErrorOptions(order=10, sigmas=2.0))
+    check("model_error.fir", e.fir)
+    check("model_error.covariance", e.covariance)
+    check("model_error.noise", [e.noise_variance, e.sigmas])
+    b = ilc.relative_error_bound(e, G, 64)
+    check("model_error.frequency", b.frequency)
+    check("model_error.relative", b.relative)
+    check("model_error.upper", b.upper)
+    check("model_error.max_in_band", [ilc.max_in_band(b, 0.5, True), ilc.max_in_band(b, 0.5, with_margin=False)])
+
+
+def paper_maps():
+    kmin = ilc.kappa_infinity(5e-5, 1e-6)
+    return {"kalman": ilc.KalmanMap(G, zeta=1e3, H=ilc.butterworth(2, 0.2), kappa_min=kmin, kappa_max=1.0),
+            "traditional": ilc.TraditionalMap(Hq=ilc.butterworth(2, 0.2), l_gain=0.9, l_shift=4)}
+
+
+def test_analysis(check):
+    z = ilc.frequency_response(P2, 0.3)
+    check("frequency_response", [z.real, z.imag])
+    m = ilc.summarize_model(P2)
+    for i, p in enumerate(m.poles):
+        check(f"summary.pole{i}", [p.real, p.imag])
+    check("summary", [float(m.stable), m.delay, m.static_gain])
+    for name, tmap in paper_maps().items():
+        check(f"map.{name}.T", ilc.lifted_trial_map(tmap, P2, 30, 0.5))
+        t = ilc.trial_map_response(tmap, P2, 0.7, kappa=0.5)
+        check(f"map.{name}.response", [t.real, t.imag])
+        reports = {"lifted": ilc.analyse_lifted(tmap, P2, 40), "frequency": ilc.analyse_frequency(tmap, P2, 512),
+                   "auto": ilc.analyse_trial_map(tmap, P2, 1500)}
+        for method, r in reports.items():
+            check(f"map.{name}.{method}", [float(r.method == "frequency"), r.rho, r.norm, r.kappa_rho,
+                                           r.kappa_norm, r.omega_norm])
+        assert reports["auto"].method == "frequency" and reports["lifted"].method == "lifted"
+
+
 def test_every_reference_value_is_compared(ref):
     # Every line the C++ program prints is compared by one of the tests above (run again here
     # with one checker), so a quantity added there cannot go unchecked here.
@@ -172,4 +233,7 @@ def test_every_reference_value_is_compared(ref):
     test_design_helpers(checker)
     test_simulate(checker)
     test_noise_estimate(checker)
+    test_excitation(checker)
+    test_identification(checker)
+    test_analysis(checker)
     assert set(ref) - checker.seen == set()

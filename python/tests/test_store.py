@@ -184,3 +184,59 @@ def test_job_parse_equals_job_load(repo):
     assert a.axis("joint1")["r_delta_d"] == 1e-6 and a.axis("joint1")["u_max"] == 0.5
     with pytest.raises(ValueError, match=r"^<string>:1: "):
         ilc.Job.parse("samples: -1\naxes: []\n")
+
+
+def test_job_learner_steps_an_axis_as_ilc_update_does(store):
+    """Job.learner(axis) from learner.initial_state(), fed the measured (and the one applied)
+    signals, writes what `ilc update` wrote: u_next bit for bit (the limited u_{k+1}, the u.csv
+    column) and the state after each trial."""
+    s = ilc.Store(store / "s.db")
+    job = ilc.Job.load(str(store / "job.yaml"))
+    for axis in job.axes:
+        learner = job.learner(axis)
+        assert learner.limits.u_max == (U_MAX if axis == "joint1" else None)
+        state = learner.initial_state()
+        for k in range(TRIALS):
+            t = s.trial(k)[axis]
+            # the input sent in trial k: the (clipped) output unless the applied one is given
+            sent = t["applied"] if k == APPLIED_TRIAL else state.output
+            differs = not np.array_equal(sent, state.learning.u)
+            update = learner.update(state, t["measured"], t["applied"] if k == APPLIED_TRIAL else None)
+            assert update.committed and update.applied_differs == differs
+            assert np.array_equal(update.output, t["u_next"]), (axis, k)
+            assert state.learning == s.state(k, axis=axis)
+        assert np.array_equal(state.output, read_csv(store / "u.csv")[axis])
+
+
+def test_job_learner_with_du_max_and_the_watchdog_equals_the_tool(tmp_path, ilc_cli, repo):
+    """du_max, u_max, a reference and a watchdog that fires: the tool's u.csv after every
+    update equals the learner's output bit for bit, and history's clipped / diverging its verdicts."""
+    text = (repo / "examples/tool/job.yaml").read_text().replace("u_max: 0.5", "u_max: 0.05\n    du_max: 0.004")
+    text = text.replace("samples: 500", "samples: 500\ndiverge_after: 1")
+    (tmp_path / "job.yaml").write_text(text)
+    shutil.copy(repo / "examples/tool/ref.csv", tmp_path / "ref.csv")
+    run([ilc_cli, "init", tmp_path / "job.yaml", "--store", tmp_path / "s.db", "--out", tmp_path / "u.csv"])
+    job = ilc.Job.load(str(tmp_path / "job.yaml"))
+    assert job.axis("joint1")["du_max"] == 0.004 and job.axis("joint1")["diverge_policy"] == "warn"
+    learners = {a: job.learner(a) for a in job.axes}
+    states = {a: learners[a].initial_state() for a in job.axes}
+    ref = read_csv(tmp_path / "ref.csv")
+    verdicts = []
+    for k in range(4):
+        u = read_csv(tmp_path / "u.csv")
+        for a in job.axes:
+            assert np.array_equal(u[a], states[a].output), (a, k)
+        # growing noise makes |z|_2 grow, so the watchdog (after 1) fires on some trials
+        y = run_trial(u, ref, seed=100 + k, r_n=5e-5 * 9 ** k)
+        write_csv(tmp_path / "y.csv", y)
+        run([ilc_cli, "update", "--store", tmp_path / "s.db", "--measured", tmp_path / "y.csv",
+             "--out", tmp_path / "u.csv"])
+        for a in job.axes:
+            upd = learners[a].update(states[a], y[a])
+            verdicts.append((k, a, upd.clip.clipped, upd.watchdog.diverging))
+    u = read_csv(tmp_path / "u.csv")
+    for a in job.axes:
+        assert np.array_equal(u[a], states[a].output)
+    rows = ilc.Store(tmp_path / "s.db").history()
+    assert [(h["iteration"], h["axis"], h["clipped"], h["diverging"]) for h in rows] == verdicts
+    assert any(v[2] for v in verdicts) and any(v[3] for v in verdicts)

@@ -20,9 +20,10 @@ G = ilc.TransferFunction([0.0, 0.1], [1.0, -0.9])
 N = 400_000
 
 
-def largest_gap_fraction(call, repeats):
+def largest_gap_fraction(call, repeats, reduce=min):
     """For each of `repeats` calls in a worker thread: the largest gap between main-thread
-    ticks inside the call's interval, as a fraction of the interval. Returns the smallest."""
+    ticks inside the call's interval, as a fraction of the interval. Returns the smallest (or,
+    with reduce=max, the largest)."""
     intervals, ticks = [], []
     done = threading.Event()
 
@@ -51,13 +52,15 @@ def largest_gap_fraction(call, repeats):
     for t0, t1 in intervals:
         inside = np.concatenate([[t0], ticks[(ticks > t0) & (ticks < t1)], [t1]])
         fractions.append(np.max(np.diff(inside)) / (t1 - t0))
-    return min(fractions)
+    return reduce(fractions)
 
 
 def test_the_detector_sees_a_call_that_holds_the_gil():
-    # TransferFunction.filter keeps the GIL (a short O(n) filter): the detector must see it.
+    # TransferFunction.filter keeps the GIL (a short O(n) filter): the detector must see it. The
+    # largest over the calls: on a loaded machine the worker can wait for the GIL after the call
+    # returns, long enough to halve one call's fraction.
     x = np.ones(2_000_000)
-    assert largest_gap_fraction(lambda: G.filter(x), 3) > 0.5
+    assert largest_gap_fraction(lambda: G.filter(x), 4, reduce=max) > 0.5
 
 
 def test_step_releases_the_gil():
