@@ -65,4 +65,12 @@ if(ILC_BUILD_TESTS)
          "UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1")
   endif()
   set_tests_properties(python_tests PROPERTIES LABELS python TIMEOUT 300 ENVIRONMENT "${_ilc_py_env}")
+  if(NOT ILC_SANITIZE)
+    # cmake --install puts the package where the interpreter finds it (tests/install_test.cmake).
+    add_test(NAME python_install
+             COMMAND ${CMAKE_COMMAND} -DBUILD=${PROJECT_BINARY_DIR} -DPREFIX=${CMAKE_CURRENT_BINARY_DIR}/install-test
+                     -DPYTHON=${Python3_EXECUTABLE} -DDIR=${ILC_PYTHON_INSTALL_DIR}
+                     -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/install_test.cmake)
+    set_tests_properties(python_install PROPERTIES LABELS python TIMEOUT 120)
+  endif()
 endif()

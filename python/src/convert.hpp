@@ -19,11 +19,16 @@ using DoubleArray = py::array_t<double, py::array::c_style | py::array::forcecas
 /// Throws ValueError unless a is one-dimensional.
 inline void require_1d(const DoubleArray& a, const char* what) {
   if (a.ndim() != 1) {
-    std::string shape = "(";
-    for (py::ssize_t i = 0; i < a.ndim(); ++i)
-      shape += (i ? ", " : "") + std::to_string(a.shape(i));
-    shape += a.ndim() == 1 ? ",)" : ")";
-    throw py::value_error(std::string(what) + " has shape " + shape + ", expected a 1-D array");
+    // Appended piece by piece: GCC 12's LTO pass warns (-Wstringop-overflow, a false positive)
+    // on operator+ with a temporary here.
+    std::string message(what);
+    message.append(" has shape (");
+    for (py::ssize_t i = 0; i < a.ndim(); ++i) {
+      if (i) message.append(", ");
+      message.append(std::to_string(a.shape(i)));
+    }
+    message.append("), expected a 1-D array");
+    throw py::value_error(message);
   }
 }
 

@@ -574,6 +574,8 @@ The fixed point of the recursion: p_inf = r_delta_d / 2 (1 + sqrt(1 + 4 r_n / r_
         return estimate_noise_variance(v);
       },
       py::arg("trials"), R"doc(
+The r_n of Algorithm 1, step 2, from repeated trials: the repeating part (response and
+disturbance) cancels, the noise n_k of (1) remains:
 r_n = sum_t sum_j (y_j(t) - ybar(t))^2 / (n (m - 1)) from m >= 2 trials run with the same input
 (a list of 1-D arrays, or the rows of a 2-D array). Raises ValueError for fewer than two trials,
 unequal or zero lengths, non-finite samples.)doc");

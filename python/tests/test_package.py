@@ -80,6 +80,12 @@ def test_every_public_object_has_a_docstring():
     ("LqWeights", ["(7)"]),
     ("p_infinity", ["(17)"]),
     ("KalmanOptions", ["Algorithm 1"]),
+    ("KalmanMap", ["(12)", "(13)"]),
+    ("TraditionalMap", ["(14)"]),
+    ("lifted_trial_map", ["(14)"]),
+    ("identify_arx", ["(19)"]),
+    ("ArxOrders", ["(19)"]),
+    ("estimate_noise_variance", ["Algorithm 1, step 2", "(1)"]),
 ])
 def test_docstrings_cite_the_paper(name, cites):
     doc = getattr(ilc, name).__doc__
