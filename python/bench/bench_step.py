@@ -8,7 +8,7 @@ shared) and the ratio of the medians is printed, for wall-clock and for CPU time
 thread's own, less disturbed by other processes on a shared machine).
 
 Run: PYTHONPATH=build/python python3 python/bench/bench_step.py [--n 1000000]
-       [--cpp build/bench/bench_structured] [--rounds 5] [--steps 20]
+       [--cpp build/bench/bench_structured] [--rounds 5] [--steps 20] [--min-time 2]
 """
 
 import argparse
@@ -39,8 +39,11 @@ def python_step_ms(n, steps):
     return 1e3 * statistics.median(wall), 1e3 * statistics.median(cpu)
 
 
-def cpp_step_ms(exe, n):
+def cpp_step_ms(exe, n, min_time):
+    # --benchmark_min_time long enough for steady state: with the default 0.5 s at n = 1e6 each
+    # repetition is ~20 steps right after the design, and measures ~20 % slower per step.
     out = subprocess.run([exe, f"--benchmark_filter=BM_StructuredStep<paper>/{n}$", "--benchmark_format=json",
+                          f"--benchmark_min_time={min_time}",
                           "--benchmark_repetitions=5", "--benchmark_report_aggregates_only=true"],
                          capture_output=True, text=True, check=True).stdout
     runs = json.loads(out)["benchmarks"]
@@ -55,13 +58,14 @@ def main():
     ap.add_argument("--steps", type=int, default=20)
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--cpp", help="build/bench/bench_structured, to compare")
+    ap.add_argument("--min-time", type=float, default=2.0, help="the C++ benchmark's --benchmark_min_time (s)")
     a = ap.parse_args()
     py, cpp = [], []
     for r in range(a.rounds):
         py.append(python_step_ms(a.n, a.steps))
         line = f"round {r}: Python step {py[-1][0]:.2f} ms wall, {py[-1][1]:.2f} ms CPU"
         if a.cpp:
-            cpp.append(cpp_step_ms(a.cpp, a.n))
+            cpp.append(cpp_step_ms(a.cpp, a.n, a.min_time))
             line += f"; C++ step {cpp[-1][0]:.2f} ms wall, {cpp[-1][1]:.2f} ms CPU"
         print(line, flush=True)
     for i, what in enumerate(("wall", "CPU")):
