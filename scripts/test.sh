@@ -23,8 +23,10 @@ fi
 cmake -S . -B build-sanitize -DCMAKE_BUILD_TYPE=Debug -DILC_WERROR=ON -DILC_SANITIZE=ON \
   -DILC_BUILD_BENCHMARKS=OFF -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g"
 cmake --build build-sanitize -j"$jobs"
+# -LE install: the find-package test builds its own, unsanitised copy of the library from
+# scratch (two minutes); the Release stage above has run it.
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-  ctest --test-dir build-sanitize --output-on-failure -j"$jobs"
+  ctest --test-dir build-sanitize --output-on-failure -j"$jobs" -LE install
 
 # ---- fuzz: begin (issue 9) -------------------------------------------------------------------
 # libFuzzer harnesses (fuzz/) of the CSV reader, the job parser and the store loader, built with
