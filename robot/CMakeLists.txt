@@ -98,6 +98,11 @@ if(ILC_BUILD_TESTS)
   target_compile_definitions(ilc_robot_tests PRIVATE ILC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     ILC_EXPERIMENT_EXE="$<TARGET_FILE:ilc_experiment>")
   add_dependencies(ilc_robot_tests ilc_experiment)
+  # The experiment's `ilc check` job files are rerun through the tool itself when it is built.
+  if(ILC_BUILD_APP)
+    target_compile_definitions(ilc_robot_tests PRIVATE ILC_TOOL_EXE="$<TARGET_FILE:ilc_cli>")
+    add_dependencies(ilc_robot_tests ilc_cli)
+  endif()
   include(GoogleTest)
   gtest_discover_tests(ilc_robot_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 endif()

@@ -10,6 +10,8 @@
 #include <limits>
 #include <sstream>
 
+#include "text.hpp"
+
 namespace ilc::robot {
 
 using namespace claim_thresholds;
@@ -19,19 +21,9 @@ namespace {
 constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
 const std::array<std::string, 3> kMain = {"adaptive", "fixed_gain", "traditional"};
 
-std::string fixed(double v, int decimals) {
-  if (!std::isfinite(v)) return "n/a";
-  std::ostringstream s;
-  s << std::fixed << std::setprecision(decimals) << v;
-  return s.str();
-}
+using text::fixed;
 
-std::string num(double v, int digits = 3) {
-  if (!std::isfinite(v)) return "n/a";
-  std::ostringstream s;
-  s << std::setprecision(digits) << v;
-  return s.str();
-}
+std::string num(double v, int digits = 3) { return text::significant(v, digits); }
 
 double mean_tail(const std::vector<double>& v, std::size_t from) {
   double s = 0.0;
@@ -501,6 +493,71 @@ Claim claim_adaptive_beats_traditional(const DesignView& v) {
       << " of " << total << ".";
   c.observed = obs.str();
   c.verdict = verdict_of(wins, total);
+  return c;
+}
+
+const CheckRecord* find_check(const ComparisonResult& r, const std::string& design,
+                              const std::string& experiment, const std::string& algorithm,
+                              int motor) {
+  for (const CheckRecord& c : r.checks) {
+    if (c.design == design && c.experiment == experiment && c.algorithm == algorithm &&
+        c.motor == motor)
+      return &c;
+  }
+  return nullptr;
+}
+
+Claim claim_check_predicts_divergence(const DesignView& v) {
+  Claim c{"check (issue 10)",
+          "`ilc check` of the identified model with the simulated true loop as --plant predicts "
+          "which fixed-gain and traditional runs diverge (rho >= 1 = diverges).",
+          "", ""};
+  const ComparisonResult& r = v.result();
+  std::ostringstream obs;
+  int hits = 0, total = 0;
+  // The check is of one motor with the other two at u = 0: fixed_gain_alone is its like for
+  // like; fixed_gain and traditional learn on all three motors at once (coupled axes).
+  const std::array<std::pair<const char*, const char*>, 3> runs = {
+      std::pair{"fixed_gain_alone", "fixed_gain"}, std::pair{"fixed_gain", "fixed_gain"},
+      std::pair{"traditional", "traditional"}};
+  for (const auto& [run, check] : runs) {
+    if (!v.has(run)) continue;
+    int n = 0, predicted = 0, diverged = 0, right = 0;
+    std::string wrong;
+    for (const auto& e : v.experiments()) {
+      for (int m = 1; m <= 3; ++m) {
+        const CheckRecord* rec = find_check(r, v.design().name, e, check, m);
+        const auto y = v.series(e, run, m, &IterationRecord::motor_2);
+        if (!rec || y.empty()) continue;
+        const bool pred = !rec->report.converges();
+        const Growth g = growth_of(y);
+        ++n;
+        predicted += pred;
+        diverged += g.grows;
+        if (pred == g.grows) {
+          ++right;
+        } else {
+          wrong += (wrong.empty() ? "" : ", ") + e + " m" + std::to_string(m) + " (rho " +
+                   fixed(rec->report.rho, 3) + ", last/min " + fixed(g.growth, 2) + ")";
+        }
+      }
+    }
+    if (n == 0) continue;
+    hits += right;
+    total += n;
+    obs << run << ": check says diverges on " << predicted << " of " << n
+        << ", the simulation's error grows (last/min > " << kGrowthFactor << ") on " << diverged
+        << ", right on " << right << " of " << n << (wrong.empty() ? "" : "; wrong on " + wrong)
+        << ". ";
+  }
+  if (total == 0) {
+    c.observed = "not evaluated: no check records or no fixed-gain / traditional runs.";
+    c.verdict = r.checks.empty() ? "not run" : "not evaluable";
+    return c;
+  }
+  obs << "Right on " << hits << " of " << total << ".";
+  c.observed = obs.str();
+  c.verdict = verdict_of(hits, total);
   return c;
 }
 

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <ilc/algorithms.hpp>
+#include <ilc/analysis.hpp>
 #include <ilc/butterworth.hpp>
 #include <ilc/design.hpp>
 #include <ilc/lq.hpp>
@@ -55,6 +56,7 @@ void ExperimentOptions::validate() const {
   if (o.l_shift)
     require(*o.l_shift >= 0 && *o.l_shift <= 1000, "l_shift", *o.l_shift, "in 0..1000");
   if (encoder_noise) require_non_negative(*encoder_noise, "encoder noise");
+  true_loop.validate();
 }
 
 std::string design_name(DesignKind d) { return d == DesignKind::paper ? "paper" : "procedure"; }
@@ -118,6 +120,8 @@ std::uint64_t seed_for(std::uint64_t seed, int experiment, int trial) {
 constexpr int kNoiseTrialSeeds = 3000;
 constexpr int kIdentificationNoiseSeeds = 1000;
 constexpr int kIdentificationInputSeeds = 2000;
+constexpr int kTrueLoopNoiseSeed = 4000;   // every true-loop trial of an experiment: one seed
+constexpr int kTrueLoopInputSeeds = 5000;  // + 100 motor + trial
 
 // Everything one experiment needs, shared read-only by the runs once built.
 struct Prepared {
@@ -129,6 +133,7 @@ struct Prepared {
   CaseInfo info;
   std::vector<IdentifiedModel> models;
   std::array<NoiseEstimate, kAxes> noise{};  ///< from repeated trials (procedure design only)
+  std::vector<TrueLoop> true_loops;          ///< per motor
 };
 
 struct Progress {
@@ -228,6 +233,33 @@ Prepared prepare(const RobotModel& robot, const ExperimentCase& spec, int index,
       p.noise[static_cast<std::size_t>(i)] =
           estimate_noise_variance(trials[static_cast<std::size_t>(i)]);
     }
+  }
+
+  // The true loop of each motor along this path, for `ilc check`: the response of the motor
+  // to a PRBS correction u on that motor alone (the other two at u = 0), less the response to
+  // u = 0, every trial with the same noise seed so that the encoder noise cancels; noise-free
+  // motor angles (motor_true), the measurement error being no part of the loop.
+  const TrueLoopSettings& tl = options.true_loop;
+  const std::uint64_t noise_seed = seed_for(options.seed, index, kTrueLoopNoiseSeed);
+  const TrialOutput base = sim.run(p.reference, {}, noise_seed);
+  progress.tick(spec.name + " true loop: trial with u = 0");
+  for (int i = 0; i < kAxes; ++i) {
+    const auto ii = static_cast<std::size_t>(i);
+    std::vector<Vector> us, ys;
+    for (int j = 0; j < tl.trials; ++j) {
+      std::array<Vector, kAxes> u;
+      u[ii] = true_loop_excitation(
+          n, tl, seed_for(options.seed, index, kTrueLoopInputSeeds + 100 * i + j));
+      const TrialOutput out = sim.run(p.reference, u, noise_seed);
+      us.push_back(u[ii]);
+      ys.push_back(out.motor_true[ii] - base.motor_true[ii]);
+      progress.tick(spec.name + " true loop motor " + std::to_string(i + 1) + " trial " +
+                    std::to_string(j + 1));
+    }
+    TrueLoop t = fit_true_loop(us, ys, tl);
+    t.experiment = spec.name;
+    t.motor = i + 1;
+    p.true_loops.push_back(std::move(t));
   }
   return p;
 }
@@ -435,7 +467,67 @@ struct Job {
   std::vector<std::size_t> designs;  ///< indices into ComparisonResult::designs
 };
 
+// `ilc check` of every design, experiment, motor and algorithm on the true-loop fit.
+std::vector<CheckRecord> run_checks(const ComparisonResult& result,
+                                    const std::vector<Prepared>& prepared) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double to_hz = 1.0 / (2.0 * std::numbers::pi * result.servo.sample_time);
+  std::vector<CheckRecord> out;
+  for (const DesignValues& d : result.designs) {
+    for (const Prepared& p : prepared) {
+      for (const char* algorithm : {"adaptive", "fixed_gain", "traditional"}) {
+        for (int i = 0; i < kAxes; ++i) {
+          const auto ii = static_cast<std::size_t>(i);
+          const TrueLoop& loop = p.true_loops[ii];
+          CheckRecord c;
+          c.design = d.name;
+          c.experiment = p.spec.name;
+          c.algorithm = algorithm;
+          c.motor = i + 1;
+          c.samples = p.reference.samples();
+          const TrialMap map =
+              check_map(algorithm, d, d.axis(p.spec.name, i + 1), p.design_model[ii]);
+          c.report = analyse_trial_map(map, loop.fit, c.samples, MapMethod::frequency);
+          c.kappa_min = c.kappa_max = nan;
+          double lo = 1.0, hi = 1.0;
+          if (const auto* k = std::get_if<KalmanMap>(&map)) {
+            c.kappa_min = lo = k->kappa_min;
+            c.kappa_max = hi = k->kappa_max;
+          }
+          c.hz_norm = c.report.omega_norm * to_hz;
+          double w = 0.0;
+          c.spectral_norm = spectral_map_norm(map, loop.spectral, lo, hi, &w);
+          c.spectral_hz = w * to_hz;
+          out.push_back(c);
+        }
+      }
+    }
+  }
+  return out;
+}
+
 }  // namespace
+
+TrialMap check_map(const std::string& algorithm, const DesignValues& design, const AxisDesign& axis,
+                   const TransferFunction& model) {
+  if (algorithm == "traditional") {
+    TraditionalMap t;
+    t.Hq = butterworth(design.filter_order, design.q_cutoff);
+    t.l_gain = design.l_gain;
+    t.l_shift = design.l_shift;
+    return t;
+  }
+  KalmanMap k{model, design.zeta, butterworth(design.filter_order, design.cutoff), 1.0, 1.0};
+  if (algorithm == "fixed_gain") {
+    k.kappa_min = k.kappa_max = design.kappa;
+  } else if (algorithm == "adaptive") {
+    k.kappa_min = kappa_infinity(axis.r_n, axis.r_delta_d);
+  } else {
+    throw InvalidArgument("check: algorithm '" + algorithm +
+                          "' unknown, expected adaptive, fixed_gain or traditional");
+  }
+  return k;
+}
 
 ComparisonResult run_comparison(const ExperimentOptions& options) {
   options.validate();
@@ -468,7 +560,7 @@ ComparisonResult run_comparison(const ExperimentOptions& options) {
   const int noise_trials = measure_noise ? options.noise_trials : 0;
   Progress progress;
   progress.sink = options.progress;
-  progress.total = ncases * (kAxes + noise_trials);
+  progress.total = ncases * (kAxes + noise_trials + 1 + kAxes * options.true_loop.trials);
 
   std::vector<Prepared> prepared(cases.size());
   parallel_for(
@@ -529,7 +621,9 @@ ComparisonResult run_comparison(const ExperimentOptions& options) {
   for (const Prepared& p : prepared) {
     result.cases.push_back(p.info);
     result.models.insert(result.models.end(), p.models.begin(), p.models.end());
+    result.true_loops.insert(result.true_loops.end(), p.true_loops.begin(), p.true_loops.end());
   }
+  result.checks = run_checks(result, prepared);
   // The backend make_lq chooses depends on n and the model order only: the same for every run.
   {
     LqWeights w = paper::lq_weights();

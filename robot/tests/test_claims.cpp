@@ -354,5 +354,124 @@ TEST(Report, DesignValuesComeFromTheRun) {
   std::filesystem::remove_all(dir);
 }
 
+// A check record as run_checks writes one (frequency method: rho = norm).
+CheckRecord check_record(const std::string& e, const std::string& alg, int m, double rho,
+                         const std::string& design = "test") {
+  CheckRecord c;
+  c.design = design;
+  c.experiment = e;
+  c.algorithm = alg;
+  c.motor = m;
+  c.samples = 100;
+  c.report.method = MapMethod::frequency;
+  c.report.rho = c.report.norm = rho;
+  c.kappa_min = c.kappa_max = alg == "traditional" ? kNan : 0.99;
+  c.hz_norm = 9.25;
+  c.spectral_norm = rho + 0.01;
+  c.spectral_hz = 9.5;
+  return c;
+}
+
+// |y_k|_2 that grows from k = 2 (last/min 1.5^5) on (exp, motor) = (e0, m0), falls elsewhere.
+std::function<double(const std::string&, int, int)> grows_on(const std::string& e0, int m0) {
+  return [=](const std::string& e, int m, int k) {
+    if (e == e0 && m == m0) return k < 2 ? 1.0 - 0.5 * k : 0.5 * geometric(k - 1, 1.5);
+    return geometric(k, 0.8);
+  };
+}
+
+TEST(Claims, CheckPredictsDivergence) {
+  auto r = skeleton(7, 5e-5, 1e-6);
+  add(r, "fixed_gain", &IterationRecord::motor_2, grows_on("exp1", 1));
+  add(r, "fixed_gain_alone", &IterationRecord::motor_2, grows_on("exp1", 1));
+  add(r, "traditional", &IterationRecord::motor_2, grows_on("exp1", 2));
+  EXPECT_EQ(claim_check_predicts_divergence(DesignView(r, "test")).verdict, "not run");
+  for (const auto& e : kExps) {
+    for (int m = 1; m <= 3; ++m) {
+      r.checks.push_back(check_record(e, "fixed_gain", m, e == "exp1" && m == 1 ? 1.2 : 0.8));
+      r.checks.push_back(check_record(e, "traditional", m, e == "exp1" && m == 2 ? 1.01 : 0.99));
+    }
+  }
+  Claim c = claim_check_predicts_divergence(DesignView(r, "test"));
+  EXPECT_EQ(c.verdict, "agrees") << c.observed;
+  EXPECT_NE(c.observed.find("fixed_gain_alone: check says diverges on 1 of 6, the simulation's "
+                            "error grows (last/min > 1.5) on 1, right on 6 of 6."),
+            std::string::npos)
+      << c.observed;
+  EXPECT_NE(c.observed.find("Right on 18 of 18."), std::string::npos) << c.observed;
+  // One wrong prediction: rho >= 1 where the error falls.
+  for (auto& x : r.checks) {
+    if (x.experiment == "exp2" && x.motor == 3 && x.algorithm == "fixed_gain") x.report.rho = 1.05;
+  }
+  c = claim_check_predicts_divergence(DesignView(r, "test"));
+  EXPECT_EQ(c.verdict, "partly") << c.observed;
+  EXPECT_NE(c.observed.find("wrong on exp2 m3 (rho 1.050, last/min 1.00)"), std::string::npos)
+      << c.observed;
+  EXPECT_NE(c.observed.find("Right on 16 of 18."), std::string::npos) << c.observed;
+  // Every prediction wrong: the right rho of each, inverted.
+  for (auto& x : r.checks) {
+    const bool grows = (x.experiment == "exp1" && x.motor == 1 && x.algorithm == "fixed_gain") ||
+                       (x.experiment == "exp1" && x.motor == 2 && x.algorithm == "traditional");
+    x.report.rho = grows ? 0.5 : 1.5;
+  }
+  EXPECT_EQ(claim_check_predicts_divergence(DesignView(r, "test")).verdict, "does not agree");
+}
+
+// The check section of report.md, the job files and check.sh are written from the result's
+// records, not from constants.
+TEST(Claims, ReportCheckSectionComesFromTheRun) {
+  ComparisonResult r = skeleton(4, 5e-5, 1e-6);
+  r.options.plots = false;
+  r.servo.sample_time = 0.004;
+  add(r, "fixed_gain", &IterationRecord::motor_2, grows_on("exp1", 1));
+  for (const auto& e : kExps) {
+    for (int m = 1; m <= 3; ++m) {
+      IdentifiedModel im;
+      im.experiment = e;
+      im.motor = m;
+      im.model = {0.75, 0.25, 0.0};
+      im.paper = paper_model(m);
+      r.models.push_back(im);
+      TrueLoop t;
+      t.experiment = e;
+      t.motor = m;
+      t.fit = TransferFunction({0.0, 0.125, 0.0625}, {1.0, -0.8125});
+      t.fit_percent = 97.25;
+      t.deviation = {0.375, 0.0234, 77};
+      r.true_loops.push_back(t);
+      for (const char* a : {"adaptive", "fixed_gain", "traditional"})
+        r.checks.push_back(check_record(e, a, m, e == "exp1" && m == 1 ? 1.2345 : 0.8765));
+    }
+  }
+  const auto dir = std::filesystem::temp_directory_path() / "ilc_robot_check_report_test";
+  std::filesystem::remove_all(dir);
+  (void)write_outputs(r, dir);
+  std::ifstream in(dir / "report.md");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string md = ss.str();
+  for (const std::string& expected :
+       {std::string("| exp1 | 1 | 97.2 | 0.023 | 0.375 | 77 | yes |"),
+        std::string("| exp1 | 1 | fixed_gain | [0.99, 0.99] | frequency | 1.2345 | 1.2345 | 9.2 "
+                    "| **no** | **no** | 1.2445 (9.5) | 2.25 | - |"),
+        std::string("| exp2 | 3 | traditional | - | frequency | 0.8765 | 0.8765 |"),
+        std::string("exp1 motor 1: sup |T| = 1.2345 at 9.2 Hz"),
+        std::string("ilc check check_exp1_test_fixed_gain.yaml --method frequency --plant "
+                    "motor1=0,0.125,0.0625/1,-0.8125 --plant motor2=")}) {
+    EXPECT_NE(md.find(expected), std::string::npos) << "report.md lacks: " << expected;
+  }
+  std::ifstream job(dir / "check_exp2_test_fixed_gain.yaml");
+  std::stringstream js;
+  js << job.rdbuf();
+  for (const std::string& expected :
+       {std::string("samples: 100\n"), std::string("  - name: motor3\n"),
+        std::string("    model: {num: [0,0.25], den: [1,-0.75]}\n"),
+        std::string("    kappa: 0.99\n")}) {
+    EXPECT_NE(js.str().find(expected), std::string::npos) << "job lacks: " << expected;
+  }
+  EXPECT_TRUE(std::filesystem::exists(dir / "check.sh"));
+  std::filesystem::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace ilc::robot

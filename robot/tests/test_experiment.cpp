@@ -76,7 +76,9 @@ void learning_reduces_the_motor_side_error(const ComparisonResult& r) {
   }
 }
 
-void kappa_follows_the_scalar_recursion(const ComparisonResult& r) {
+// kappa_0 = p0 / (p0 + r_n) of each motor's design (the recursion's first step only), the fixed
+// gain at its kappa, no kappa for the traditional ILC.
+void kappa_0_fixed_gain_and_traditional_kappa(const ComparisonResult& r) {
   for (const auto& x : r.iterations) {
     if (x.algorithm == "adaptive" && x.iteration == 0) {
       const AxisDesign& a = design_of(r, x.design).axis(x.experiment, x.motor);
@@ -92,6 +94,24 @@ void kappa_follows_the_scalar_recursion(const ComparisonResult& r) {
 }
 
 void writes_the_output_folder(const ComparisonResult& r);
+
+// The true loop's ARX fit against the spectral estimate of other trials (TrueLoopSettings:
+// median relative deviation below the tolerance 0.1 up to 0.2 of Nyquist, 25 Hz, which holds
+// the link modes; the largest deviation, near an antiresonance where |P_hat| is small, below
+// kTrueLoopMaxDeviation).
+constexpr double kTrueLoopMaxDeviation = 1.0;
+void true_loops_agree_with_their_spectral_estimates(const ComparisonResult& r) {
+  ASSERT_EQ(r.true_loops.size(), 6u);
+  for (const TrueLoop& t : r.true_loops) {
+    EXPECT_GT(t.deviation.bins, 50) << t.experiment << " motor " << t.motor;
+    EXPECT_LT(t.deviation.median, r.options.true_loop.tolerance)
+        << t.experiment << " motor " << t.motor;
+    EXPECT_LT(t.deviation.max, kTrueLoopMaxDeviation) << t.experiment << " motor " << t.motor;
+    EXPECT_GT(t.fit_percent, 90.0) << t.experiment << " motor " << t.motor;
+  }
+  // One check per design, experiment, algorithm and motor.
+  EXPECT_EQ(r.checks.size(), 2u * 2u * 3u * 3u);
+}
 
 // The procedure design: r_n measured, r_Delta_d such that the recursion p_{k+1} = p_next(p_k)
 // settles at kappa_inf = 0.10. Iterating the recursion to its fixed point is independent of
@@ -155,13 +175,17 @@ TEST(Experiment, ShortExperiment) {
   }
   {
     SCOPED_TRACE("kappa");
-    kappa_follows_the_scalar_recursion(r);
+    kappa_0_fixed_gain_and_traditional_kappa(r);
   }
   {
     SCOPED_TRACE("procedure design");
     procedure_design_reaches_kappa_inf_by_the_recursion(r);
     measured_r_n_is_the_encoder_noise(r);
     designs_share_only_identical_runs(r);
+  }
+  {
+    SCOPED_TRACE("true loops and checks");
+    true_loops_agree_with_their_spectral_estimates(r);
   }
   {
     SCOPED_TRACE("output folder");
@@ -219,6 +243,54 @@ void writes_the_output_folder(const ComparisonResult& r) {
           "| paper design: the simulation shows | verdict | procedure design: the simulation shows "
           "| verdict |"),
       std::string::npos);
+  // Every check record is in the report's tables, as the run computed it.
+  for (const CheckRecord& c : r.checks) {
+    std::ostringstream row;
+    row << "| " << c.experiment << " | " << c.motor << " | " << c.algorithm << " | ";
+    const auto at = text.str().find(row.str());
+    ASSERT_NE(at, std::string::npos) << row.str();
+  }
+  EXPECT_NE(text.str().find("--method frequency --plant motor1="), std::string::npos);
+#ifdef ILC_TOOL_EXE
+  // `ilc check` itself, on the job files and plants the report prints, computes the same rho and
+  // norm: the tool builds its maps from the job file (its own parser), not from run_checks.
+  for (const char* algorithm : {"adaptive", "fixed_gain", "traditional"}) {
+    const std::string job = std::string("check_exp2_procedure_") + algorithm + ".yaml";
+    std::string cmd;
+    std::ifstream sh(dir / "check.sh");
+    for (std::string l; std::getline(sh, l);) {
+      if (l.rfind("ilc check " + job + " ", 0) == 0) cmd = l;
+    }
+    ASSERT_FALSE(cmd.empty()) << job;
+    const auto json_file = dir / "check.json";
+    const std::string run = "cd '" + dir.string() + "' && '" + ILC_TOOL_EXE + "'" + cmd.substr(3) +
+                            " --json > check.json 2>/dev/null";
+    ASSERT_EQ(std::system(run.c_str()), 0) << run;
+    std::ifstream j(json_file);
+    std::stringstream js;
+    js << j.rdbuf();
+    const std::string out = js.str();
+    for (int m = 1; m <= 3; ++m) {
+      const CheckRecord* c = nullptr;
+      for (const CheckRecord& x : r.checks) {
+        if (x.design == "procedure" && x.experiment == "exp2" && x.algorithm == algorithm &&
+            x.motor == m)
+          c = &x;
+      }
+      ASSERT_NE(c, nullptr);
+      // The object of the true-loop plant: after {"axis": "motorM", "plant": "0,...
+      const std::string key = "{\"axis\": \"motor" + std::to_string(m) + "\", \"plant\": \"0";
+      const auto at = out.find(key);
+      ASSERT_NE(at, std::string::npos) << out;
+      const auto value = [&](const std::string& name) {
+        const auto k = out.find("\"" + name + "\": ", at);
+        return std::stod(out.substr(k + name.size() + 4));
+      };
+      EXPECT_NEAR(value("rho"), c->report.rho, 1e-12 * c->report.rho) << algorithm << " m" << m;
+      EXPECT_NEAR(value("norm"), c->report.norm, 1e-12 * c->report.norm) << algorithm << " m" << m;
+    }
+  }
+#endif
   std::filesystem::remove_all(dir);
 }
 

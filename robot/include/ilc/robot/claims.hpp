@@ -96,7 +96,17 @@ Claim claim_large_r_delta_d(const DesignView& v);              ///< V-D, IV-A
 Claim claim_no_arm_side_improvement(const DesignView& v);      ///< V-D
 Claim claim_adaptive_beats_traditional(const DesignView& v);   ///< VI
 
-/// Every claim above, in report order, for the design named `design`.
+/// The check record of (design, experiment, algorithm, motor), or nullptr.
+const CheckRecord* find_check(const ComparisonResult& r, const std::string& design,
+                              const std::string& experiment, const std::string& algorithm,
+                              int motor);
+/// Issue 10, not the paper: whether `ilc check` (rho of the trial-to-trial map of the identified
+/// model on the true-loop fit) predicts which fixed-gain (alone and all motors) and traditional
+/// runs diverge (growth_of), counted per run; reported in the check section, not in
+/// evaluate_claims.
+Claim claim_check_predicts_divergence(const DesignView& v);
+
+/// Every claim of the paper above (not the check), in report order, for the design `design`.
 std::vector<Claim> evaluate_claims(const ComparisonResult& result, const std::string& design);
 
 }  // namespace ilc::robot

@@ -23,6 +23,7 @@
 #include "ilc/robot/identification.hpp"
 #include "ilc/robot/model.hpp"
 #include "ilc/robot/servo.hpp"
+#include "ilc/robot/true_loop.hpp"
 
 namespace ilc::robot {
 
@@ -89,7 +90,8 @@ struct ExperimentOptions {
   std::optional<double> encoder_noise;    ///< encoder noise std (rad, motor); empty: EncoderSpec's
   int noise_trials = 4;                   ///< procedure: repeated trials with u = 0 for r_n (>= 2)
   IdentificationSettings identification;  ///< how the motor models are identified
-  bool plots = true;                      ///< draw the PNG figures (python3 with matplotlib)
+  TrueLoopSettings true_loop;  ///< how the true loop of each motor is measured for the check
+  bool plots = true;           ///< draw the PNG figures (python3 with matplotlib)
   std::function<void(const std::string&)> progress;
   /// Throws InvalidArgument naming the bad option (iterations < 1 or > 1000, empty out_dir,
   /// no design or no algorithm, a design value or an identification setting out of range).
@@ -198,6 +200,31 @@ struct CaseInfo {
   std::array<double, 3> max_ff_torque{};     ///< N m motor
 };
 
+/// `ilc check` of one motor's design on its simulated true loop: ilc::analyse_trial_map (the
+/// frequency method: the trials are long, n = 980 and 2073, and the lifted one costs O(n^3),
+/// seconds per map) of the design's map with the identified model, on the true-loop ARX fit as
+/// the plant; beside it the same supremum of |T| with the spectral estimate as the plant.
+struct CheckRecord {
+  std::string design;
+  std::string experiment;
+  std::string algorithm;  ///< "adaptive", "fixed_gain" or "traditional"
+  int motor = 0;          ///< 1..3
+  Eigen::Index samples = 0;
+  MapReport report;        ///< on the true-loop fit
+  double kappa_min = 0.0;  ///< the kappa range checked (NaN for the traditional ILC)
+  double kappa_max = 0.0;
+  double hz_norm = 0.0;        ///< the frequency of report.norm (Hz)
+  double spectral_norm = 0.0;  ///< sup over the spectral estimate's bins of |T(P_hat)|
+  double spectral_hz = 0.0;    ///< where it is (Hz)
+};
+
+/// The trial-to-trial map that `ilc check` builds for one motor's design (the job file the
+/// report writes says the same): Kalman family with the design model G, W_z = zeta I, H the
+/// design's Butterworth and kappa in [kappa_inf, 1] (adaptive) or the fixed kappa; traditional
+/// with Q = H H^T of the q cutoff and L = l_gain q^l_shift.
+TrialMap check_map(const std::string& algorithm, const DesignValues& design, const AxisDesign& axis,
+                   const TransferFunction& model);
+
 struct ComparisonResult {
   std::string robot_source;
   ExperimentOptions options;
@@ -210,6 +237,8 @@ struct ComparisonResult {
   std::string backend;                ///< LQ backend used ("structured" / "dense")
   std::vector<CaseInfo> cases;
   std::vector<IdentifiedModel> models;
+  std::vector<TrueLoop> true_loops;  ///< per experiment and motor
+  std::vector<CheckRecord> checks;   ///< per design, experiment, algorithm and motor
   std::vector<IterationRecord> iterations;
   std::vector<PathRecord> paths;
   double seconds = 0.0;  ///< wall time of the simulation and learning
