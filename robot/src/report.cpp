@@ -782,7 +782,9 @@ void write_markdown(const ComparisonResult& r, const ClaimsByDesign& claims,
        "per trial\n- `models.csv`: identified models and (19)\n- `designs.csv`: the Kalman "
        "variances per design, "
        "experiment and motor\n- `results.json`: all of the above, the setup and the claims\n"
-       "- `plot_experiment.py`: draws the PNGs from the CSV files\n";
+       "- `plot_experiment.py`: draws the PNGs from the CSV files\n"
+       "- `check_EXPERIMENT_DESIGN_ALGORITHM.yaml`, `check.sh`: the `ilc check` job files of "
+       "every design and the commands that check them on the true loops\n";
   if (!f) throw std::runtime_error("cannot write report.md in " + dir.string());
 }
 

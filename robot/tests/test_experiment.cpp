@@ -224,8 +224,9 @@ void writes_the_output_folder(const ComparisonResult& r) {
   ComparisonResult no_plots = r;  // the figures are the plotting script's, not this test's
   no_plots.options.plots = false;
   (void)write_outputs(no_plots, dir);
-  for (const char* f : {"iterations.csv", "path.csv", "models.csv", "designs.csv", "results.json",
-                        "report.md", "plot_experiment.py"}) {
+  for (const char* f :
+       {"iterations.csv", "path.csv", "models.csv", "designs.csv", "results.json", "report.md",
+        "plot_experiment.py", "check.sh", "check_exp1_paper_traditional.yaml"}) {
     EXPECT_TRUE(std::filesystem::exists(dir / f)) << f;
   }
   std::ifstream csv(dir / "iterations.csv");
