@@ -20,6 +20,7 @@ const ComparisonResult& short_run() {
     o.iterations = 4;
     o.seed = 3;
     o.noise_trials = 2;
+    o.true_loop.trials = 2;  // one trial fitted, one for the spectral estimate
     return run_comparison(o);
   }();
   return result;
