@@ -71,6 +71,6 @@ if(ILC_BUILD_TESTS)
              COMMAND ${CMAKE_COMMAND} -DBUILD=${PROJECT_BINARY_DIR} -DPREFIX=${CMAKE_CURRENT_BINARY_DIR}/install-test
                      -DPYTHON=${Python3_EXECUTABLE} -DDIR=${ILC_PYTHON_INSTALL_DIR}
                      -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/install_test.cmake)
-    set_tests_properties(python_install PROPERTIES LABELS python TIMEOUT 120)
+    set_tests_properties(python_install PROPERTIES LABELS "python;install" TIMEOUT 120)
   endif()
 endif()
