@@ -1,4 +1,4 @@
-# libFuzzer harnesses for the inputs the tool reads: signal files (CSV), job files and store
+# libFuzzer harnesses for the inputs the tool reads: signal files (CSV, .npy), job files and store
 # files. Configured by scripts/test.sh in its own clang build (build-fuzz) with
 #   -DCMAKE_CXX_COMPILER=clang++-14 -DILC_BUILD_FUZZ=ON
 #   -DCMAKE_CXX_FLAGS="-fsanitize=fuzzer-no-link,address,undefined ..."
@@ -11,7 +11,7 @@ if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
 endif()
 set(ILC_FUZZ_SECONDS 60 CACHE STRING "Seconds each fuzz harness runs under ctest -L fuzz")
 
-foreach(harness csv job store)
+foreach(harness csv job store npy)
   add_executable(fuzz_${harness} fuzz_${harness}.cpp)
   target_link_libraries(fuzz_${harness} PRIVATE ilc_app)
   target_link_options(fuzz_${harness} PRIVATE -fsanitize=fuzzer)

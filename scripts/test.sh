@@ -29,12 +29,12 @@ ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:ha
   ctest --test-dir build-sanitize --output-on-failure -j"$jobs" -LE install
 
 # ---- fuzz: begin (issue 9) -------------------------------------------------------------------
-# libFuzzer harnesses (fuzz/) of the CSV reader, the job parser and the store loader, built with
+# libFuzzer harnesses (fuzz/) of the CSV and .npy readers, the job parser and the store loader, built with
 # Debian's clang in their own directory with ASan and UBSan, each run for ILC_FUZZ_SECONDS
-# (default 60) from the seed corpus in fuzz/corpus/, the three at once. A crash fails the script.
+# (default 60) from the seed corpus in fuzz/corpus/, the four at once. A crash fails the script.
 cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++-14 \
   -DCMAKE_CXX_FLAGS="-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer" \
   -DILC_BUILD_FUZZ=ON -DILC_BUILD_TESTS=OFF -DILC_BUILD_BENCHMARKS=OFF -DILC_BUILD_EXAMPLES=OFF -DILC_BUILD_ROBOT=OFF
-cmake --build build-fuzz -j"$jobs" --target fuzz_csv fuzz_job fuzz_store
-ctest --test-dir build-fuzz -L fuzz --output-on-failure -j3
+cmake --build build-fuzz -j"$jobs" --target fuzz_csv fuzz_job fuzz_store fuzz_npy
+ctest --test-dir build-fuzz -L fuzz --output-on-failure -j4
 # ---- fuzz: end -------------------------------------------------------------------------------

@@ -1,6 +1,7 @@
 #include "csv.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstring>
@@ -8,6 +9,8 @@
 
 #include "errors.hpp"
 #include "files.hpp"
+#include "matfile.hpp"
+#include "npy.hpp"
 #include "numbers.hpp"
 
 namespace ilc::app {
@@ -303,6 +306,14 @@ std::vector<Eigen::VectorXd> parse_signals(std::string_view text, const std::str
   return out;
 }
 
+SignalFormat signal_format(const std::filesystem::path& path) {
+  std::string ext = path.extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (ext == ".npy") return SignalFormat::npy;
+  if (ext == ".mat") return SignalFormat::mat;
+  return SignalFormat::csv;
+}
+
 std::size_t signal_file_bound(const std::vector<std::string>& axes, Eigen::Index n) {
   std::size_t names = 0;
   for (const auto& a : axes) names += a.size();
@@ -315,6 +326,17 @@ std::size_t signal_file_bound(const std::vector<std::string>& axes, Eigen::Index
 std::vector<Eigen::VectorXd> read_signals(const std::filesystem::path& path,
                                           const std::vector<std::string>& axes, Eigen::Index n,
                                           bool all_required) {
+  switch (signal_format(path)) {
+    case SignalFormat::npy: {
+      const MappedFile file(path, npy_file_bound(axes, n),
+                            "an .npy file of " + std::to_string(n) + " float64 samples per axis");
+      return parse_npy(file.text(), path.string(), axes, n, all_required);
+    }
+    case SignalFormat::mat:
+      return read_mat(path, axes, n, all_required);
+    case SignalFormat::csv:
+      break;
+  }
   const std::size_t bound = signal_file_bound(axes, n);
   const MappedFile file(path, bound,
                         "a signal file of a header and " + std::to_string(n) + " rows of at most " +
@@ -386,6 +408,16 @@ std::string format_signals(const std::vector<std::string>& axes,
 
 void write_signals(const std::filesystem::path& path, const std::vector<std::string>& axes,
                    const std::vector<Eigen::VectorXd>& columns, std::optional<double> sample_time) {
+  switch (signal_format(path)) {
+    case SignalFormat::npy:
+      write_file_atomic(path, format_npy(axes, columns, sample_time));
+      return;
+    case SignalFormat::mat:
+      write_file_atomic(path, format_mat(axes, columns, sample_time));
+      return;
+    case SignalFormat::csv:
+      break;
+  }
   const auto parts = format_parts(axes, columns, sample_time);
   write_file_atomic(path, std::vector<std::string_view>(parts.begin(), parts.end()));
 }

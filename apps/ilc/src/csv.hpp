@@ -11,6 +11,11 @@
 
 namespace ilc::app {
 
+/// How a signal file is stored, chosen by its extension (case-insensitive): `.npy` (npy.hpp),
+/// `.mat` (matfile.hpp), anything else CSV. read_signals and write_signals follow it.
+enum class SignalFormat { csv, npy, mat };
+SignalFormat signal_format(const std::filesystem::path& path);
+
 /// Parses CSV text holding one column per axis (any order, each at most once, an optional
 /// leading `time` column) and exactly n data rows. Returns the columns in the order of `axes`.
 /// With all_required, every axis must have its column; otherwise absent columns come back as
@@ -27,7 +32,7 @@ inline constexpr std::size_t max_field_bytes = 128;
 /// (n + 1) rows of (axes + 1) fields of max_field_bytes. Reading stops there.
 std::size_t signal_file_bound(const std::vector<std::string>& axes, Eigen::Index n);
 
-/// Reads and parses a signal file, at most signal_file_bound(axes, n) bytes of it (a larger
+/// Reads and parses a signal file (CSV, or .npy / .mat by signal_format), at most signal_file_bound(axes, n) bytes of it (a larger
 /// file, `/dev/zero` or an endless FIFO is an InputError); devices and FIFOs are read, never
 /// mapped.
 std::vector<Eigen::VectorXd> read_signals(const std::filesystem::path& path,
@@ -41,7 +46,8 @@ std::string format_signals(const std::vector<std::string>& axes,
                            const std::vector<Eigen::VectorXd>& columns,
                            std::optional<double> sample_time = std::nullopt);
 
-/// format_signals written atomically (files.hpp).
+/// format_signals written atomically (files.hpp); format_npy or format_mat for a path ending
+/// in .npy or .mat.
 void write_signals(const std::filesystem::path& path, const std::vector<std::string>& axes,
                    const std::vector<Eigen::VectorXd>& columns,
                    std::optional<double> sample_time = std::nullopt);

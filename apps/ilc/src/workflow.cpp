@@ -19,6 +19,8 @@
 #include <sstream>
 
 #include "csv.hpp"
+#include "matfile.hpp"
+#include "npy.hpp"
 #include "errors.hpp"
 #include "files.hpp"
 #include "job.hpp"
@@ -75,6 +77,21 @@ struct SignalFile {
 };
 
 SignalFile read_any_signals(const fs::path& path, std::optional<Eigen::Index> samples = {}) {
+  if (const SignalFormat format = signal_format(path); format != SignalFormat::csv) {
+    NamedSignals named;
+    if (format == SignalFormat::npy) {
+      const MappedFile file(path, default_max_file_bytes, "an .npy file of at most 64 MiB");
+      named = parse_npy_named(file.text(), path.string());
+    } else {
+      named = read_mat_named(path);
+    }
+    const Eigen::Index n = named.columns.front().size();
+    if (samples && n != *samples)
+      throw InputError(escape_for_message(path.string()) + ": " + std::to_string(n) +
+                       " samples, expected " + std::to_string(*samples) +
+                       " (the samples of the first file)");
+    return SignalFile{std::move(named.axes), std::move(named.columns)};
+  }
   const std::string text = read_file(path);
   SignalFile f;
   const auto eol = text.find('\n');

@@ -3,11 +3,13 @@
 # every bad input, the output and locking rules). The crash tests run the test build with the
 # ILC_FAULT points (ILC_FAULT_EXE); everything else runs the Release tool (ILC_EXE).
 add_executable(ilc_app_tests tool.cpp test_csv.cpp test_job.cpp test_learning.cpp test_crash.cpp
-                             test_bad_input.cpp test_safety.cpp test_store.cpp test_workflow.cpp)
+                             test_bad_input.cpp test_safety.cpp test_store.cpp test_workflow.cpp
+                             test_signal_files.cpp)
 target_include_directories(ilc_app_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(ilc_app_tests PRIVATE ilc_app PkgConfig::XXHASH GTest::gtest GTest::gtest_main ilc_warnings)
 target_compile_definitions(ilc_app_tests PRIVATE ILC_EXE="$<TARGET_FILE:ilc_cli>"
-                           ILC_FAULT_EXE="$<TARGET_FILE:ilc_cli_faults>")
+                           ILC_FAULT_EXE="$<TARGET_FILE:ilc_cli_faults>"
+                           ILC_SIGNAL_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data/signals")
 add_dependencies(ilc_app_tests ilc_cli ilc_cli_faults)
 include(GoogleTest)
 gtest_discover_tests(ilc_app_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS app TIMEOUT 120)
