@@ -27,6 +27,8 @@ endif()
 
 # Before any install destination is expanded (the export below uses CMAKE_INSTALL_INCLUDEDIR).
 include(GNUInstallDirs)
+# ilc_find_python(): the one finder of a Python interpreter (bindings, plots, experiment figures).
+include(${PROJECT_SOURCE_DIR}/cmake/IlcFindPython.cmake)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(Threads REQUIRED)
 

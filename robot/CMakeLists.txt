@@ -3,48 +3,11 @@
 find_package(mujoco CONFIG REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 
-# The Python that draws the figures: the first candidate that imports matplotlib and numpy.
-# find_package(Python3) alone may pick a python3 earlier on PATH (pyenv, a venv) without them,
-# so every python3 found is tried: Python3_EXECUTABLE, then each python3 / python3.N on PATH and
-# in the system directories. Set ILC_PYTHON to choose one; empty when none has them (the
+# The Python that draws the figures: the first interpreter that imports matplotlib and numpy
+# (cmake/IlcFindPython.cmake). Set ILC_PYTHON to choose one; empty when none has them (the
 # experiment then writes everything but the PNGs and says how to draw them).
-if(NOT DEFINED CACHE{ILC_PYTHON})
-  find_package(Python3 COMPONENTS Interpreter QUIET)
-  set(ILC_PYTHON_CANDIDATES "")
-  if(Python3_EXECUTABLE)
-    list(APPEND ILC_PYTHON_CANDIDATES "${Python3_EXECUTABLE}")
-  endif()
-  foreach(name python3 python3.13 python3.12 python3.11 python3.10 python3.9)
-    foreach(where PATH SYSTEM)
-      unset(ILC_PYTHON_PROBE)
-      if(where STREQUAL "PATH")
-        find_program(ILC_PYTHON_PROBE NAMES ${name} NO_CACHE)
-      else()
-        find_program(ILC_PYTHON_PROBE NAMES ${name} HINTS /usr/bin /usr/local/bin NO_DEFAULT_PATH NO_CACHE)
-      endif()
-      if(ILC_PYTHON_PROBE)
-        list(APPEND ILC_PYTHON_CANDIDATES "${ILC_PYTHON_PROBE}")
-      endif()
-    endforeach()
-  endforeach()
-  list(REMOVE_DUPLICATES ILC_PYTHON_CANDIDATES)
-  set(ILC_PYTHON_FOUND "")
-  foreach(candidate IN LISTS ILC_PYTHON_CANDIDATES)
-    execute_process(COMMAND "${candidate}" -c "import matplotlib, numpy"
-      RESULT_VARIABLE ILC_PYTHON_RC OUTPUT_QUIET ERROR_QUIET TIMEOUT 60)
-    if(ILC_PYTHON_RC EQUAL 0)
-      set(ILC_PYTHON_FOUND "${candidate}")
-      break()
-    endif()
-  endforeach()
-  set(ILC_PYTHON "${ILC_PYTHON_FOUND}" CACHE FILEPATH
-    "Python interpreter with matplotlib and numpy for the experiment's figures (empty: none)")
-  if(ILC_PYTHON)
-    message(STATUS "ilc-experiment figures: ${ILC_PYTHON} (imports matplotlib and numpy)")
-  else()
-    message(STATUS "ilc-experiment figures: no python3 with matplotlib and numpy among: ${ILC_PYTHON_CANDIDATES}")
-  endif()
-endif()
+ilc_find_python(ILC_PYTHON IMPORTS matplotlib numpy
+                DOC "Python interpreter with matplotlib and numpy for the experiment's figures (empty: none)")
 # Debian's libmujoco-dev 2.2.2 lists /usr/include/libqhull_r/ among the target's include
 # directories without depending on libqhull-dev; CMake refuses a missing directory, and the
 # public MuJoCo headers do not need it. Keep only the directories that exist.

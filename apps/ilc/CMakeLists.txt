@@ -24,27 +24,23 @@ set(ILC_APP_DEFINITIONS ILC_TOOL_BUILD_DIR="${CMAKE_CURRENT_BINARY_DIR}"
 add_library(ilc_app STATIC ${ILC_APP_SOURCES} $<TARGET_OBJECTS:ilc_app_objects>)
 target_link_libraries(ilc_app PUBLIC ilc_app_objects PRIVATE ilc_warnings)
 target_compile_definitions(ilc_app PRIVATE ${ILC_APP_DEFINITIONS})
-# `ilc plot` and `ilc check --plot` run scripts/plot_learning.py with the first python3 on PATH
-# that imports matplotlib and numpy (ILC_PYTHON overrides it at run time).
-if(NOT ILC_PLOT_PYTHON)
-  string(REPLACE ":" ";" _ilc_path_dirs "$ENV{PATH}")
-  foreach(_dir IN LISTS _ilc_path_dirs)
-    if(NOT ILC_PLOT_PYTHON AND EXISTS "${_dir}/python3")
-      execute_process(COMMAND "${_dir}/python3" -c "import matplotlib, numpy" RESULT_VARIABLE _rc OUTPUT_QUIET ERROR_QUIET)
-      if(_rc EQUAL 0)
-        set(ILC_PLOT_PYTHON "${_dir}/python3" CACHE FILEPATH "python3 with matplotlib and numpy for ilc plot")
-      endif()
-    endif()
-  endforeach()
-endif()
+# `ilc plot` and `ilc check --plot` run scripts/plot_learning.py with the interpreter found
+# here (cmake/IlcFindPython.cmake; ILC_PYTHON overrides it at run time). The installed ilc runs
+# the installed copy of the script (share/ilc/plot_learning.py), found relative to the
+# executable (workflow.cpp, plot_script); the ilc of the build tree runs the source tree's.
+ilc_find_python(ILC_PLOT_PYTHON IMPORTS matplotlib numpy
+                DOC "python3 with matplotlib and numpy for ilc plot (empty: none)")
 set_source_files_properties(src/workflow.cpp PROPERTIES COMPILE_DEFINITIONS
-  "ILC_PLOT_PYTHON=\"${ILC_PLOT_PYTHON}\";ILC_PLOT_SCRIPT=\"${PROJECT_SOURCE_DIR}/scripts/plot_learning.py\"")
+  "ILC_PLOT_PYTHON=\"${ILC_PLOT_PYTHON}\";ILC_PLOT_SCRIPT=\"${PROJECT_SOURCE_DIR}/scripts/plot_learning.py\";ILC_PLOT_SCRIPT_INSTALLED=\"${CMAKE_INSTALL_DATADIR}/ilc/plot_learning.py\"")
 
 add_executable(ilc_cli main.cpp)
 set_target_properties(ilc_cli PROPERTIES OUTPUT_NAME ilc)
 target_link_libraries(ilc_cli PRIVATE ilc_app CLI11::CLI11 ilc_warnings)
 if(ILC_INSTALL)
-  install(TARGETS ilc_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  # The tool and the script its `plot` runs (component `tool`: cmake --install B --component tool).
+  install(TARGETS ilc_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT tool)
+  install(FILES ${PROJECT_SOURCE_DIR}/scripts/plot_learning.py DESTINATION ${CMAKE_INSTALL_DATADIR}/ilc
+          COMPONENT tool)
 endif()
 
 if(ILC_BUILD_TESTS)
