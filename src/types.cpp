@@ -19,10 +19,13 @@ InvalidArgument InvalidArgument::with_prefix(std::string_view prefix) const {
   return InvalidArgument(std::string(prefix) + parameter_, detail_);
 }
 
+char* format_value_to(char* first, double v) {
+  return std::to_chars(first, first + format_value_max, v).ptr;
+}
+
 std::string format_value(double v) {
-  char buf[64];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, r.ptr);
+  char buf[format_value_max];
+  return std::string(buf, format_value_to(buf, v));
 }
 
 namespace {

@@ -41,6 +41,11 @@ class InvalidArgument : public std::invalid_argument {
 /// "1e-09", 0.1 as "0.1", infinities as "inf"/"-inf", NaN as "nan". The one number formatter of
 /// the library, the tool and the robot report.
 std::string format_value(double v);
+/// The longest text format_value gives ("-2.2250738585072014e-308" has 24 characters).
+inline constexpr std::size_t format_value_max = 32;
+/// format_value(v) written to [first, first + format_value_max) without allocating; returns one
+/// past the last character written. For hot paths (the CSV writer's millions of values).
+char* format_value_to(char* first, double v);
 
 // ---------------------------------------------------------------------------------------------
 // Range checks. Each condition and its message are one call, so that the test and the text

@@ -195,8 +195,9 @@ Header parse_header(std::string_view header, const Where& where,
   }
   for (std::size_t a = 0; a < axes.size(); ++a)
     if (!h.seen[a] && all_required)
-      throw InputError(where(1, 1) + "missing column '" + escape_for_message(axes[a]) + "' for axis " +
-                       escape_for_message(axes[a]) + ", expected " + expected_header);
+      throw InputError(where(1, 1) + "missing column '" + escape_for_message(axes[a]) +
+                       "' for axis " + escape_for_message(axes[a]) + ", expected " +
+                       expected_header);
   return h;
 }
 
@@ -329,21 +330,23 @@ namespace {
 void format_rows(std::string& out, const std::vector<Eigen::VectorXd>& columns,
                  std::optional<double> sample_time, Eigen::Index from, Eigen::Index to) {
   out.reserve(static_cast<std::size_t>(to - from) * (columns.size() + (sample_time ? 1 : 0)) * 24);
-  char buf[32];
+  // One row at a time into a buffer, then appended: the shared formatter (numbers.hpp,
+  // ilc::format_value_to) without a temporary string per value.
+  std::vector<char> row((columns.size() + 1) * (ilc::format_value_max + 1) + 1);
   for (Eigen::Index t = from; t < to; ++t) {
+    char* p = row.data();
     bool first = true;
     if (sample_time) {
-      auto r = std::to_chars(buf, buf + sizeof buf, static_cast<double>(t) * *sample_time);
-      out.append(buf, r.ptr);
+      p = write_number(p, static_cast<double>(t) * *sample_time);
       first = false;
     }
     for (const auto& col : columns) {
-      if (!first) out += ',';
+      if (!first) *p++ = ',';
       first = false;
-      auto r = std::to_chars(buf, buf + sizeof buf, col[t]);
-      out.append(buf, r.ptr);
+      p = write_number(p, col[t]);
     }
-    out += '\n';
+    *p++ = '\n';
+    out.append(row.data(), p);
   }
 }
 

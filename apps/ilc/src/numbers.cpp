@@ -22,11 +22,8 @@ bool strip_plus(std::string_view& text) {
 }  // namespace
 
 void append_number(std::string& out, double v) {
-  // The CSV writer's hot path (millions of values): the same std::to_chars shortest form as
-  // ilc::format_value, without a temporary string per value.
-  char buf[32];
-  auto res = std::to_chars(buf, buf + sizeof buf, v);
-  out.append(buf, res.ptr);
+  char buf[ilc::format_value_max];
+  out.append(buf, ilc::format_value_to(buf, v));
 }
 
 std::string format_number(double v) { return ilc::format_value(v); }

@@ -2,6 +2,7 @@
 // std::from_chars).
 #pragma once
 
+#include <ilc/types.hpp>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -11,8 +12,10 @@ namespace ilc::app {
 /// The shortest decimal form that reads back to the same double ("1e-06", "0.1", "-3"): the
 /// library's ilc::format_value, the one formatter of the project.
 std::string format_number(double v);
-/// Appends format_number(v) to out without a temporary string.
+/// Appends format_number(v) to out without a temporary string (ilc::format_value_to).
 void append_number(std::string& out, double v);
+/// format_number(v) written to [first, first + ilc::format_value_max); returns one past the end.
+inline char* write_number(char* first, double v) { return ilc::format_value_to(first, v); }
 /// Parses the whole of text (one optional sign: "+1", "-1"; never "+-1") as a decimal double;
 /// nullopt when text is not a number. Non-finite values ("nan", "inf") parse; callers check
 /// finiteness.

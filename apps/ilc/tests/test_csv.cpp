@@ -5,7 +5,10 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <csignal>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <random>
 #include <thread>
@@ -38,6 +41,58 @@ TEST(Csv, RoundTripIsBitExactForRandomDoubles) {
     EXPECT_EQ(std::memcmp(&back[1][i], &cols[0][i], 8), 0) << i;
     EXPECT_EQ(std::memcmp(&back[0][i], &cols[1][i], 8), 0) << i;
   }
+}
+
+TEST(Csv, WriterFormatsEveryValueAsTheOneFormatterAndShortest) {
+  // The writer's text is, row by row, ilc::format_value of each value (the project's one
+  // formatter); and each field is no longer than printf's %.17g and reads back to the same bits
+  // with strtod (an independent parser).
+  std::mt19937_64 rng(11);
+  const Eigen::Index n = 3000;
+  std::vector<Eigen::VectorXd> cols(3, Eigen::VectorXd(n));
+  for (auto& c : cols)
+    for (Eigen::Index i = 0; i < n; ++i) {
+      std::uint64_t bits = rng();
+      double v;
+      std::memcpy(&v, &bits, 8);
+      c[i] = std::isfinite(v) ? v : std::ldexp(static_cast<double>(bits % 1000), -3);
+    }
+  cols[1][0] = -2.2250738585072014e-308;  // the longest shortest form, 24 characters
+  cols[1][1] = -0.0;
+  cols[1][2] = 0.1;
+  cols[2][3] = -4.9406564584124654e-324;
+  const double dt = 0.001;
+  std::string expected = "time,a,b,c\n";
+  for (Eigen::Index t = 0; t < n; ++t) {
+    expected += ilc::format_value(static_cast<double>(t) * dt);
+    for (const auto& c : cols) {
+      expected += ',';
+      expected += ilc::format_value(c[t]);
+    }
+    expected += "\n";
+  }
+  const std::string text = format_signals({"a", "b", "c"}, cols, dt);
+  ASSERT_EQ(text.size(), expected.size());
+  EXPECT_TRUE(text == expected);
+  std::size_t pos = text.find('\n') + 1;
+  for (Eigen::Index t = 0; t < n; ++t) {
+    const std::size_t eol = text.find('\n', pos);
+    std::string line = text.substr(pos, eol - pos);
+    pos = eol + 1;
+    std::size_t start = line.find(',') + 1;  // after the time column
+    for (const auto& c : cols) {
+      const std::size_t end = std::min(line.find(',', start), line.size());
+      const std::string field = line.substr(start, end - start);
+      start = end + 1;
+      char printf_form[40];
+      std::snprintf(printf_form, sizeof printf_form, "%.17g", c[t]);
+      EXPECT_LE(field.size(), std::strlen(printf_form)) << field << " vs " << printf_form;
+      const double back = std::strtod(field.c_str(), nullptr);
+      ASSERT_EQ(std::memcmp(&back, &c[t], 8), 0) << field;
+    }
+  }
+  char buf[ilc::format_value_max];
+  EXPECT_EQ(std::string(buf, write_number(buf, -2.2250738585072014e-308)).size(), 24u);
 }
 
 TEST(Csv, TimeColumnCrlfBomSpacesAndPlusAreAccepted) {
