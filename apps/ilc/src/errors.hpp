@@ -1,6 +1,7 @@
 // Errors of the ilc tool and the exit statuses they map to.
 #pragma once
 
+#include <ilc/types.hpp>
 #include <stdexcept>
 #include <string>
 
@@ -20,6 +21,17 @@ class Failure : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
+
+/// Runs f and rethrows a library argument error (bad data reaching the library) as an input
+/// error, its message prefixed with the context ("job.yaml: axis x: ...").
+template <class F>
+auto library_call(const std::string& context, F&& f) {
+  try {
+    return f();
+  } catch (const ilc::InvalidArgument& e) {
+    throw InputError(context + ": " + e.what());
+  }
+}
 
 inline constexpr int exit_ok = 0;
 inline constexpr int exit_failure = 1;

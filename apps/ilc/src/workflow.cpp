@@ -33,16 +33,6 @@ namespace {
 namespace fs = std::filesystem;
 using Eigen::VectorXd;
 
-/// Rethrows library argument errors as input errors with a context.
-template <class F>
-auto library_call(const std::string& context, F&& f) {
-  try {
-    return f();
-  } catch (const ilc::InvalidArgument& e) {
-    throw InputError(context + ": " + e.what());
-  }
-}
-
 std::string trim(std::string_view s) {
   const auto b = s.find_first_not_of(" \t\r");
   if (b == std::string_view::npos) return {};
@@ -150,8 +140,19 @@ std::string plot_python() {
 #endif
 }
 
+/// The plotting script: $ILC_PLOT_SCRIPT; else the installed copy next to an installed ilc
+/// (<prefix>/bin/ilc runs <prefix>/share/ilc/plot_learning.py, placed by `cmake --install`);
+/// else the source tree's, for the ilc of a build tree.
 std::string plot_script() {
   if (const char* p = std::getenv("ILC_PLOT_SCRIPT"); p && *p) return p;
+#ifdef ILC_PLOT_SCRIPT_INSTALLED
+  std::error_code ec;
+  const fs::path self = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    const fs::path installed = self.parent_path().parent_path() / ILC_PLOT_SCRIPT_INSTALLED;
+    if (fs::is_regular_file(installed, ec)) return installed.string();
+  }
+#endif
 #ifdef ILC_PLOT_SCRIPT
   return ILC_PLOT_SCRIPT;
 #else
@@ -623,7 +624,7 @@ struct PlotOptions {
 };
 
 int run_plot(const PlotOptions& o, std::ostream& out) {
-  Store store(o.store);
+  Store store(o.store, Store::Access::read_only);
   const Job job = parse_job(store.job_yaml(), store.job_source());
   const std::vector<VectorXd> refs = store.references();
   std::vector<HistoryRow> rows = store.history();
@@ -633,8 +634,12 @@ int run_plot(const PlotOptions& o, std::ostream& out) {
                      ": no trials recorded yet, expected at least one `ilc update`");
   long last = 0;
   for (const auto& r : rows) last = std::max(last, r.trial.iteration);
-  std::vector<long> chosen{0};
-  if (last != 0) chosen.push_back(last);
+  // The first and the last trial whose signals are kept (all but the last may be pruned).
+  long first = last;
+  for (const auto& r : rows)
+    if (!r.trial.pruned) first = std::min(first, r.trial.iteration);
+  std::vector<long> chosen{first};
+  if (last != first) chosen.push_back(last);
   if (!o.trials.empty()) {
     for (const std::string& t : split(o.trials, ',')) {
       const auto k = parse_integer(t);

@@ -113,7 +113,7 @@ const std::vector<Case>& cases() {
       {"OtherSqlite", "store_other", "",
        "s.db: not an ilc store (an SQLite file without the ilc application id)"},
       {"NewerSchema", "store_newer", "",
-       "s.db: store schema version 99 was written by a newer ilc, expected version 2 or older"},
+       "s.db: store schema version 99 was written by a newer ilc, expected version 3 or older"},
       {"MissingStore", "store_missing", "", "missing.db: no such store"},
       {"MissingOption", "cli_missing_option", "", "--measured is required"},
       {"BadOptionValue", "cli_bad_value", "", "--iteration"},
@@ -205,8 +205,9 @@ INSTANTIATE_TEST_SUITE_P(Table, BadInput, ::testing::ValuesIn(cases()),
                            return info.param.name;
                          });
 
-TEST(BadInputStore, StoreIsUnchangedByBadInputAfterManyTrials) {
-  // The history stays exactly as it was: the next good update records trial 1.
+TEST(BadInputStore, BadInputAfterATrialLeavesTheStoreBytesAndTheNextUpdateRecordsTrial1) {
+  // After one recorded trial, a bad --measured file changes no byte of the store, and the next
+  // good update records trial 1 (the bad submission took no trial number).
   ScratchDir dir;
   write_text(dir / "job.yaml", good_job);
   ASSERT_EQ(run_ilc({"init", "job.yaml", "--store", "s.db", "--out", "u0.csv"}, dir.path()).status,
@@ -217,10 +218,12 @@ TEST(BadInputStore, StoreIsUnchangedByBadInputAfterManyTrials) {
           .status,
       0);
   write_text(dir / "bad.csv", "joint1,joint2\n1,2\n");
+  const std::string before = read_text(dir / "s.db");
   EXPECT_EQ(
       run_ilc({"update", "--store", "s.db", "--measured", "bad.csv", "--out", "u.csv"}, dir.path())
           .status,
       2);
+  EXPECT_EQ(read_text(dir / "s.db"), before) << "bad input must not change a byte of the store";
   write_text(dir / "y.csv", "joint1,joint2\n1,2\n1,2\n1,2\n1,2\n1,2\n");
   auto r =
       run_ilc({"update", "--store", "s.db", "--measured", "y.csv", "--out", "u.csv"}, dir.path());
