@@ -2,8 +2,6 @@
 // commands live in src/commands.cpp, the mathematics in the ilc library.
 #include <unistd.h>
 
-#include "workflow.hpp"
-
 #include <CLI/CLI.hpp>
 #include <cstdlib>
 #include <cstring>
@@ -15,6 +13,7 @@
 #include "commands.hpp"
 #include "errors.hpp"
 #include "numbers.hpp"
+#include "workflow.hpp"
 
 using namespace ilc::app;
 
@@ -162,6 +161,18 @@ int main(int argc, char** argv) {
       ->add_option("--out", rollback.out, "Also write u_{K+1}, the input for the next trial (CSV)")
       ->type_name("FILE.csv");
 
+  PruneOptions prune;
+  auto* c_prune = app.add_subcommand(
+      "prune",
+      "Remove the signals of all but the last N active trials; every trial's summary stays");
+  c_prune->add_option("--store", prune.store, "The store")->required()->type_name("STORE.db");
+  std::string prune_keep;
+  c_prune
+      ->add_option("--keep-signals", prune_keep,
+                   "N >= 1: the trials whose signals are kept (rollback and export reach them)")
+      ->required()
+      ->type_name("N");
+
   DesignOptions design;
   std::string r_n, r_delta_d, kappa_inf;
   auto* c_design = app.add_subcommand(
@@ -182,7 +193,8 @@ int main(int argc, char** argv) {
       ->allow_extras()
       ->prefix_command();
 
-  const WorkflowDispatch workflow = add_workflow_commands(app);  // excite, identify, noise, check, plot
+  const WorkflowDispatch workflow =
+      add_workflow_commands(app);  // excite, identify, noise, check, plot
 
   try {
     app.parse(argc, argv);
@@ -210,6 +222,15 @@ int main(int argc, char** argv) {
     if (c_rollback->parsed()) {
       rollback.to = integer_option(rollback_to, "--to", "-1 (back to u0) or a recorded trial");
       return run_rollback(rollback, std::cout, std::cerr);
+    }
+    if (c_prune->parsed()) {
+      const long keep = integer_option(prune_keep, "--keep-signals", "an integer >= 1");
+      if (keep < 1 || keep > std::numeric_limits<int>::max())
+        throw InputError("--keep-signals " + std::to_string(keep) +
+                         ": out of range, expected an integer >= 1 (the last trial's state is "
+                         "what the next update learns from)");
+      prune.keep = static_cast<int>(keep);
+      return run_prune(prune, std::cout, std::cerr);
     }
     if (c_design->parsed()) {
       design.r_n = number_option(r_n, "--r-n", "a variance > 0");

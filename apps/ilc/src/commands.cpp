@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <exception>
@@ -114,21 +115,25 @@ class PhaseTimer {
   std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();
 };
 
-/// Rethrows library argument errors (bad data reaching the algorithm) as input errors.
-template <class F>
-auto library_call(const std::string& context, F&& f) {
-  try {
-    return f();
-  } catch (const ilc::InvalidArgument& e) {
-    throw InputError(context + ": " + e.what());
-  }
-}
-
 /// The first sample of v that is not finite, or -1.
 Eigen::Index first_non_finite(const VectorXd& v) {
   for (Eigen::Index t = 0; t < v.size(); ++t)
     if (!std::isfinite(v[t])) return t;
   return -1;
+}
+
+/// The trials whose signals are kept, as "trials 3, 4, 5" (or "no trial").
+std::string reachable_text(Store& store) {
+  std::string list;
+  for (const auto& t : store.trials())
+    if (!t.abandoned && !t.pruned) list += (list.empty() ? "" : ", ") + std::to_string(t.iteration);
+  return list.empty() ? "no trial" : "trials " + list;
+}
+
+std::string format_megabytes(std::uintmax_t bytes) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.1f MB", static_cast<double>(bytes) / 1e6);
+  return buf;
 }
 
 // ---- update: read inputs / learn one axis / persist / print ------------------------------
@@ -314,6 +319,12 @@ void print_update(const UpdateOptions& o, const Job& job, const std::vector<Axis
   }
 }
 
+/// Opens a store for writing; a schema-2 store is migrated (the crash tests kill it just
+/// before the migration's commit: ILC_FAULT=before-migration-commit).
+Store open_for_writing(const fs::path& path) {
+  return Store(path, Store::Access::read_write, [] { ILC_FAULT_POINT("before-migration-commit"); });
+}
+
 /// The lock of a store that exists (a missing store is reported by Store's constructor, with
 /// no lock file left behind).
 void lock_if_it_exists(std::optional<StoreLock>& lock, const fs::path& store, std::ostream& err) {
@@ -401,7 +412,7 @@ int run_update(const UpdateOptions& o, std::ostream& out, std::ostream& err) {
   // store runs: the output always holds the u_{k+1} of the last recorded trial.
   std::optional<StoreLock> lock;
   lock_if_it_exists(lock, o.store, err);
-  Store store(o.store);
+  Store store = open_for_writing(o.store);
   if (!lock) lock.emplace(o.store, err);
   const OpenedJob opened = open_job(store);
   timer("open store and job");
@@ -479,6 +490,12 @@ int run_update(const UpdateOptions& o, std::ostream& out, std::ostream& err) {
                       ": the store is damaged: the axes are at different trials");
       records.push_back(std::move(oc.record));
     }
+    // The usual case: the machine applied what ilc wrote after the last trial. The store keeps
+    // a reference to that output instead of a second copy (schema 3).
+    if (last)
+      for (std::size_t a = 0; a < axes; ++a)
+        if (bitwise_equal(records[a].applied, current[a].output))
+          records[a].applied_from = last->trial;
     store.record(k, in.hash, o.force, records);
     timer("store writes");
     ILC_FAULT_POINT("before-commit");
@@ -532,6 +549,7 @@ int run_history(const HistoryOptions& o, std::ostream& out, std::ostream&) {
       status += s;
     };
     if (h.trial.abandoned) add("abandoned");
+    if (h.trial.pruned) add("pruned");
     if (h.diverging) add("diverging");
     if (h.clipped) add("clipped");
     if (h.trial.forced) add("forced");
@@ -553,7 +571,8 @@ int run_history(const HistoryOptions& o, std::ostream& out, std::ostream&) {
   return exit_ok;
 }
 
-int run_export(const ExportOptions& o, std::ostream& out, std::ostream&) {
+int run_export(const ExportOptions& o, std::ostream& out, std::ostream& err) {
+  PhaseTimer timer(err);
   Store store(o.store, Store::Access::read_only);
   const OpenedJob opened = open_job(store);
   const Job& job = opened.job;
@@ -565,21 +584,26 @@ int run_export(const ExportOptions& o, std::ostream& out, std::ostream&) {
                      (last ? "0.." + std::to_string(last->iteration)
                            : std::string("a recorded trial (none yet)")));
   }
+  timer("open store and job");
   auto records = store.load(trial->trial, static_cast<int>(job.axes.size()), true);
+  timer("load the trial's signals");
   std::error_code ec;
   std::filesystem::create_directories(o.dir, ec);
   if (ec) throw Failure(o.dir.string() + ": cannot create the directory (" + ec.message() + ")");
   const auto names = job.axis_names();
+  // Each signal is written once: moved into its file's columns, not copied.
   auto column = [&](auto get) {
     std::vector<VectorXd> cols;
     for (auto& r : records) cols.push_back(get(r));
     return cols;
   };
   const auto ts = time_step(job);
-  write_signals(o.dir / "measured.csv", names, column([](AxisRecord& r) { return r.measured; }),
-                ts);
-  write_signals(o.dir / "applied.csv", names, column([](AxisRecord& r) { return r.applied; }), ts);
-  write_signals(o.dir / "u_next.csv", names, column([](AxisRecord& r) { return r.output; }), ts);
+  write_signals(o.dir / "measured.csv", names,
+                column([](AxisRecord& r) { return std::move(r.measured); }), ts);
+  write_signals(o.dir / "applied.csv", names,
+                column([](AxisRecord& r) { return std::move(r.applied); }), ts);
+  write_signals(o.dir / "u_next.csv", names,
+                column([](AxisRecord& r) { return std::move(r.output); }), ts);
   bool any_z = false;
   for (const auto& r : records) any_z = any_z || r.next.z_hat.size() > 0;
   std::string files = "measured.csv, applied.csv, u_next.csv";
@@ -590,6 +614,7 @@ int run_export(const ExportOptions& o, std::ostream& out, std::ostream&) {
                   ts);
     files += ", z_hat_next.csv";
   }
+  timer("write the CSV files");
   out << "exported trial " << o.iteration << (trial->abandoned ? " (abandoned)" : "") << " to "
       << o.dir.string() << ": " << files << "\n";
   return exit_ok;
@@ -598,7 +623,7 @@ int run_export(const ExportOptions& o, std::ostream& out, std::ostream&) {
 int run_rollback(const RollbackOptions& o, std::ostream& out, std::ostream& err) {
   std::optional<StoreLock> lock;
   lock_if_it_exists(lock, o.store, err);
-  Store store(o.store);
+  Store store = open_for_writing(o.store);
   if (!lock) lock.emplace(o.store, err);
   const OpenedJob opened = open_job(store);
   const Job& job = opened.job;
@@ -621,6 +646,10 @@ int run_rollback(const RollbackOptions& o, std::ostream& out, std::ostream& err)
         throw InputError(o.store.string() + ": --to " + std::to_string(o.to) +
                          ": no such active trial, expected -1.." +
                          (last ? std::to_string(last->iteration) : std::string("-1")));
+      if (t->pruned)
+        throw InputError(o.store.string() + ": --to " + std::to_string(o.to) +
+                         ": the signals of that trial were pruned ('ilc prune'), expected -1 or " +
+                         reachable_text(store));
       if (o.out) {
         auto recs = store.load(t->trial, static_cast<int>(job.axes.size()), false);
         for (std::size_t a = 0; a < recs.size(); ++a) outputs[a] = recs[a].output;
@@ -645,6 +674,38 @@ int run_rollback(const RollbackOptions& o, std::ostream& out, std::ostream& err)
     store.rollback_transaction();
     throw;
   }
+}
+
+int run_prune(const PruneOptions& o, std::ostream& out, std::ostream& err) {
+  std::optional<StoreLock> lock;
+  lock_if_it_exists(lock, o.store, err);
+  Store store = open_for_writing(o.store);
+  if (!lock) lock.emplace(o.store, err);
+  std::error_code ec;
+  const auto before = fs::file_size(o.store, ec);
+  store.begin();
+  Store::PruneResult result;
+  try {
+    result = store.prune(o.keep);
+    ILC_FAULT_POINT("before-commit");
+    store.commit();
+  } catch (...) {
+    store.rollback_transaction();
+    throw;
+  }
+  ILC_FAULT_POINT("after-commit");
+  // The freed pages go back to the file system; VACUUM is atomic (SQLite's journal), and a
+  // crash during it leaves the pruned store of the commit above.
+  if (!result.pruned.empty()) store.vacuum();
+  const auto after = fs::file_size(o.store, ec);
+  out << "pruned the signals of " << result.pruned.size() << " trials";
+  if (result.materialised)
+    out << " (" << result.materialised << " applied inputs copied into kept trials)";
+  out << "; " << o.store.string() << " " << format_megabytes(before) << " -> "
+      << format_megabytes(after) << "\n";
+  out << "rollback --to and export reach " << reachable_text(store)
+      << "; rollback --to -1 starts again from u0\n";
+  return exit_ok;
 }
 
 int run_design(const DesignOptions& o, std::ostream& out, std::ostream&) {

@@ -42,6 +42,11 @@ struct RollbackOptions {
   std::optional<std::filesystem::path> out;
 };
 
+struct PruneOptions {
+  std::filesystem::path store;
+  int keep = 1;  ///< the last `keep` active trials keep their signals
+};
+
 struct DesignOptions {
   double r_n = 0.0;
   std::optional<double> r_delta_d;
@@ -55,6 +60,9 @@ int run_history(const HistoryOptions& o, std::ostream& out, std::ostream& err);
 int run_export(const ExportOptions& o, std::ostream& out, std::ostream& err);
 int run_rollback(const RollbackOptions& o, std::ostream& out, std::ostream& err);
 int run_design(const DesignOptions& o, std::ostream& out, std::ostream& err);
+/// Removes the signals of all but the last o.keep active trials (Store::prune), crash-safe in
+/// one transaction, then VACUUMs the file; prints what rollback can still reach.
+int run_prune(const PruneOptions& o, std::ostream& out, std::ostream& err);
 
 /// The robot experiment is a separate executable (it links MuJoCo; ilc does not).
 inline constexpr const char* experiment_executable = "ilc-experiment";

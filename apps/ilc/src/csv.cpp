@@ -350,31 +350,49 @@ void format_rows(std::string& out, const std::vector<Eigen::VectorXd>& columns,
   }
 }
 
-// The header and the rows in pieces, formatted by several threads for large signals.
-std::vector<std::string> format_parts(const std::vector<std::string>& axes,
-                                      const std::vector<Eigen::VectorXd>& columns,
-                                      std::optional<double> sample_time) {
-  const Eigen::Index n = columns.empty() ? 0 : columns.front().size();
-  const unsigned threads = worker_count(n);
-  std::vector<std::string> parts(threads + 1);
-  std::string& header = parts[0];
+std::string header_line(const std::vector<std::string>& axes, std::optional<double> sample_time) {
+  std::string header;
   if (sample_time) header += "time";
   for (std::size_t a = 0; a < axes.size(); ++a) {
     if (a > 0 || sample_time) header += ',';
     header += axes[a];
   }
   header += '\n';
-  std::vector<std::thread> pool;
-  for (unsigned t = 0; t < threads; ++t) {
-    const Eigen::Index from = n * t / threads, to = n * (t + 1) / threads;
-    if (threads == 1)
-      format_rows(parts[1], columns, sample_time, from, to);
-    else
-      pool.emplace_back(
-          [&, t, from, to] { format_rows(parts[t + 1], columns, sample_time, from, to); });
+  return header;
+}
+
+/// Rows per block of the streamed writer: a few MB of text per thread, reused block after
+/// block, so that a 10^6-row file never needs its whole text in memory (fresh memory costs
+/// page faults on the order of the formatting itself).
+constexpr Eigen::Index stream_block_rows = 1 << 15;
+
+// The CSV text in order, handed to sink in pieces: in rounds, `threads` workers format
+// consecutive blocks of rows into their own reused buffers, then sink gets the blocks in order.
+template <class Sink>
+void stream_signals(const std::vector<std::string>& axes,
+                    const std::vector<Eigen::VectorXd>& columns, std::optional<double> sample_time,
+                    Sink&& sink) {
+  const Eigen::Index n = columns.empty() ? 0 : columns.front().size();
+  sink(header_line(axes, sample_time));
+  const unsigned threads = worker_count(n);
+  std::vector<std::string> buffers(threads);
+  for (Eigen::Index round = 0; round < n; round += stream_block_rows * threads) {
+    auto block = [&](unsigned t) {
+      const Eigen::Index from = std::min(n, round + stream_block_rows * t);
+      const Eigen::Index to = std::min(n, from + stream_block_rows);
+      buffers[t].clear();
+      format_rows(buffers[t], columns, sample_time, from, to);
+    };
+    if (threads == 1) {
+      block(0);
+    } else {
+      std::vector<std::thread> pool;
+      for (unsigned t = 1; t < threads; ++t) pool.emplace_back(block, t);
+      block(0);
+      for (auto& th : pool) th.join();
+    }
+    for (const auto& b : buffers) sink(std::string_view(b));
   }
-  for (auto& th : pool) th.join();
-  return parts;
 }
 
 }  // namespace
@@ -383,14 +401,15 @@ std::string format_signals(const std::vector<std::string>& axes,
                            const std::vector<Eigen::VectorXd>& columns,
                            std::optional<double> sample_time) {
   std::string out;
-  for (const auto& part : format_parts(axes, columns, sample_time)) out += part;
+  stream_signals(axes, columns, sample_time, [&](std::string_view part) { out += part; });
   return out;
 }
 
 void write_signals(const std::filesystem::path& path, const std::vector<std::string>& axes,
                    const std::vector<Eigen::VectorXd>& columns, std::optional<double> sample_time) {
-  const auto parts = format_parts(axes, columns, sample_time);
-  write_file_atomic(path, std::vector<std::string_view>(parts.begin(), parts.end()));
+  AtomicFileWriter file(path);
+  stream_signals(axes, columns, sample_time, [&](std::string_view part) { file.write(part); });
+  file.commit();
 }
 
 }  // namespace ilc::app

@@ -65,8 +65,8 @@ namespace {
 
 [[noreturn]] void too_large(const std::filesystem::path& path, std::size_t max_bytes,
                             const std::string& what) {
-  throw InputError(escape_for_message(path.string()) + ": larger than " + std::to_string(max_bytes) +
-                   " bytes, expected " + what);
+  throw InputError(escape_for_message(path.string()) + ": larger than " +
+                   std::to_string(max_bytes) + " bytes, expected " + what);
 }
 
 // Reads fd to its end or to max_bytes + 1 bytes, whichever comes first. A device or FIFO that
@@ -104,7 +104,8 @@ std::string read_bounded(int fd, const std::filesystem::path& path, std::size_t 
 // Opens path for reading (a FIFO waits for its writer, as any reader would); refuses directories.
 int open_for_reading(const std::filesystem::path& path, struct stat& st) {
   int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) throw InputError(escape_for_message(path.string()) + ": cannot open (" + errno_text() + ")");
+  if (fd < 0)
+    throw InputError(escape_for_message(path.string()) + ": cannot open (" + errno_text() + ")");
   if (::fstat(fd, &st) != 0 || S_ISDIR(st.st_mode)) {
     ::close(fd);
     throw InputError(escape_for_message(path.string()) + ": is a directory, expected a file");
@@ -113,7 +114,6 @@ int open_for_reading(const std::filesystem::path& path, struct stat& st) {
 }
 
 }  // namespace
-
 
 std::string read_file(const std::filesystem::path& path, std::size_t max_bytes,
                       const std::string& what) {
@@ -266,9 +266,9 @@ StoreLock::StoreLock(const std::filesystem::path& store, std::ostream& err) {
     const int e = errno;
     const std::string why = std::strerror(e);
     if (e == EACCES || e == EROFS || e == EPERM)
-      throw InputError(store.string() +
-                       ": cannot open the store for reading and writing (its lock file " +
-                       path_.string() + ": " + why + "), expected write access to the store's directory");
+      throw InputError(
+          store.string() + ": cannot open the store for reading and writing (its lock file " +
+          path_.string() + ": " + why + "), expected write access to the store's directory");
     throw Failure(store.string() + ": cannot open its lock file " + path_.string() + " (" + why +
                   ")");
   }
@@ -324,48 +324,69 @@ void write_file_atomic(const std::filesystem::path& path, std::string_view conte
 
 void write_file_atomic(const std::filesystem::path& path,
                        const std::vector<std::string_view>& parts) {
-  const auto dir = parent_or_dot(path);
+  AtomicFileWriter file(path);
+  for (const auto contents : parts) file.write(contents);
+  file.commit();
+}
+
+AtomicFileWriter::AtomicFileWriter(const std::filesystem::path& path)
+    : path_(path), dir_(parent_or_dot(path)) {
   std::string name = path.filename().string();
   name.insert(0, 1, '.');
   name += ".tmp-XXXXXX";
-  std::string tmp = (dir / name).string();
-  int fd = ::mkstemp(tmp.data());
-  if (fd < 0)
-    throw Failure(path.string() + ": cannot create a temporary file in " + dir.string() + " (" +
+  tmp_ = (dir_ / name).string();
+  fd_ = ::mkstemp(tmp_.data());
+  if (fd_ < 0)
+    throw Failure(path.string() + ": cannot create a temporary file in " + dir_.string() + " (" +
                   errno_text() + ")");
-  auto fail = [&](const std::string& what) {
-    std::string why = errno_text();
-    ::close(fd);
-    ::unlink(tmp.c_str());
-    throw Failure(path.string() + ": " + what + " (" + why + ")");
-  };
-  for (const auto contents : parts) {
-    const char* p = contents.data();
-    std::size_t left = contents.size();
-    while (left > 0) {
-      ssize_t put = ::write(fd, p, left);
-      if (put < 0) {
-        if (errno == EINTR) continue;
-        fail("write failed");
-      }
-      p += put;
-      left -= static_cast<std::size_t>(put);
-    }
+}
+
+AtomicFileWriter::~AtomicFileWriter() {
+  if (fd_ >= 0) {
+    ::close(fd_);
+    ::unlink(tmp_.c_str());
   }
-  if (::fchmod(fd, 0644) != 0) fail("chmod failed");
-  if (::fsync(fd) != 0) fail("fsync failed");
+}
+
+void AtomicFileWriter::fail(const std::string& what) {
+  std::string why = errno_text();
+  ::close(fd_);
+  fd_ = -1;
+  ::unlink(tmp_.c_str());
+  throw Failure(path_.string() + ": " + what + " (" + why + ")");
+}
+
+void AtomicFileWriter::write(std::string_view contents) {
+  const char* p = contents.data();
+  std::size_t left = contents.size();
+  while (left > 0) {
+    ssize_t put = ::write(fd_, p, left);
+    if (put < 0) {
+      if (errno == EINTR) continue;
+      fail("write failed");
+    }
+    p += put;
+    left -= static_cast<std::size_t>(put);
+  }
+}
+
+void AtomicFileWriter::commit() {
+  if (::fchmod(fd_, 0644) != 0) fail("chmod failed");
+  if (::fsync(fd_) != 0) fail("fsync failed");
+  const int fd = fd_;
+  fd_ = -1;
   if (::close(fd) != 0) {
     std::string why = errno_text();
-    ::unlink(tmp.c_str());
-    throw Failure(path.string() + ": close failed (" + why + ")");
+    ::unlink(tmp_.c_str());
+    throw Failure(path_.string() + ": close failed (" + why + ")");
   }
   ILC_FAULT_POINT("before-rename");
-  if (::rename(tmp.c_str(), path.c_str()) != 0) {
+  if (::rename(tmp_.c_str(), path_.c_str()) != 0) {
     std::string why = errno_text();
-    ::unlink(tmp.c_str());
-    throw Failure(path.string() + ": rename failed (" + why + ")");
+    ::unlink(tmp_.c_str());
+    throw Failure(path_.string() + ": rename failed (" + why + ")");
   }
-  sync_directory(dir);
+  sync_directory(dir_);
 }
 
 }  // namespace ilc::app

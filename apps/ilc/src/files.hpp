@@ -20,7 +20,6 @@ std::string read_file(const std::filesystem::path& path,
                       std::size_t max_bytes = default_max_file_bytes,
                       const std::string& what = "a text file of at most 64 MiB");
 
-
 /// A file read for parsing, at most max_bytes: a large regular file is mapped read-only into
 /// memory (the whole of it, prefaulted), which avoids copying it; anything else (a small file,
 /// a device, a FIFO, a pipe) is read with the bound, and never mapped. Throws InputError like
@@ -50,6 +49,26 @@ void write_file_atomic(const std::filesystem::path& path, std::string_view conte
 /// The same for contents given in pieces (written in order).
 void write_file_atomic(const std::filesystem::path& path,
                        const std::vector<std::string_view>& parts);
+
+/// write_file_atomic for contents produced piece by piece (a large CSV streamed from reused
+/// buffers): write() appends to a temporary file in the same directory; commit() fsyncs it,
+/// renames it over path and fsyncs the directory. Destroyed without commit(), the temporary
+/// file is removed and path is untouched. Throws Failure on I/O errors.
+class AtomicFileWriter {
+ public:
+  explicit AtomicFileWriter(const std::filesystem::path& path);
+  ~AtomicFileWriter();
+  AtomicFileWriter(const AtomicFileWriter&) = delete;
+  AtomicFileWriter& operator=(const AtomicFileWriter&) = delete;
+  void write(std::string_view contents);
+  void commit();
+
+ private:
+  [[noreturn]] void fail(const std::string& what);
+  std::filesystem::path path_, dir_;
+  std::string tmp_;
+  int fd_ = -1;
+};
 
 /// Fault injection for the crash tests, compiled in only in the test build of the tool
 /// (ILC_FAULT_INJECTION; apps/ilc/CMakeLists.txt): when the environment variable ILC_FAULT

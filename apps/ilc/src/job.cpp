@@ -553,6 +553,12 @@ std::unique_ptr<ilc::LearningAlgorithm> make_algorithm(const Job& job, const Axi
       ilc::SignalOperatorPtr L = ilc::shifted_filter(a.l_gain, a.l_shift, n);
       return std::make_unique<ilc::TraditionalIlc>(std::move(Q), std::move(L));
     }
+    if (a.backend == ilc::Backend::dense && n > max_dense_samples)
+      throw InputError(job.source + ":" + std::to_string(a.line) + ": " + a.label +
+                       ": backend dense at " + std::to_string(n) + " samples, expected at most " +
+                       std::to_string(max_dense_samples) +
+                       " (its O(n^3) design of n x n matrices would be redone on every update); "
+                       "use backend: structured (or auto), the O(n) backend of the same learning");
     ilc::TransferFunction G(a.num, a.den);
     ilc::LqWeights w;
     w.zeta = a.zeta;

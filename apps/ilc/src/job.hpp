@@ -68,8 +68,14 @@ struct Job {
 /// range.
 Job parse_job(const std::string& yaml_text, const std::string& source);
 
+/// The most samples `backend: dense` takes: its design forms n x n matrices in O(n^3) (0.69 s
+/// CPU at 2000 samples on the development machine, 29 s wall at 5000) and is built again by
+/// every update, so larger trials are refused with a message that names the structured backend.
+inline constexpr Eigen::Index max_dense_samples = 2000;
+
 /// Builds the library algorithm of one axis. Library InvalidArgument errors are rethrown as
-/// InputError prefixed with the job file, the line and the axis.
+/// InputError prefixed with the job file, the line and the axis; so is `backend: dense` above
+/// max_dense_samples.
 std::unique_ptr<ilc::LearningAlgorithm> make_algorithm(const Job& job, const AxisSpec& axis);
 
 }  // namespace ilc::app

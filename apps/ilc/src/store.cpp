@@ -62,14 +62,14 @@ CREATE TABLE axes(axis INTEGER PRIMARY KEY, name TEXT NOT NULL UNIQUE, algorithm
 CREATE TABLE trials(trial INTEGER PRIMARY KEY, iteration INTEGER NOT NULL,
                     abandoned INTEGER NOT NULL DEFAULT 0, forced INTEGER NOT NULL DEFAULT 0,
                     measured_hash INTEGER NOT NULL, recorded_at TEXT NOT NULL,
-                    checksum INTEGER NOT NULL);
+                    checksum INTEGER NOT NULL, pruned INTEGER NOT NULL DEFAULT 0);
 CREATE TABLE trial_axes(trial INTEGER NOT NULL REFERENCES trials(trial),
                         axis INTEGER NOT NULL REFERENCES axes(axis),
                         kappa REAL, p REAL, r_delta REAL, norm_inf REAL NOT NULL, norm_2 REAL NOT NULL,
                         clipped INTEGER NOT NULL, diverging INTEGER NOT NULL, growth INTEGER NOT NULL,
                         next_iteration INTEGER NOT NULL, next_p REAL NOT NULL,
                         next_P_rows INTEGER NOT NULL, checksum INTEGER NOT NULL,
-                        PRIMARY KEY (trial, axis));
+                        applied_from INTEGER NOT NULL DEFAULT 0, PRIMARY KEY (trial, axis));
 CREATE TABLE signals(trial INTEGER NOT NULL, axis INTEGER NOT NULL, kind TEXT NOT NULL,
                      data BLOB NOT NULL, checksum INTEGER NOT NULL, PRIMARY KEY (trial, axis, kind));
 CREATE TABLE events(id INTEGER PRIMARY KEY, at TEXT NOT NULL, kind TEXT NOT NULL, detail TEXT NOT NULL);
@@ -126,15 +126,19 @@ std::uint64_t job_checksum(std::string_view source, std::string_view yaml) {
   return Digest("job").text(source).text(yaml).value();
 }
 
+// Schema 3's columns (trials.pruned, trial_axes.applied_from) enter a checksum only when they
+// are not 0, their default: a schema-2 row has the same checksum in schema 3, so the migration
+// adds the columns and rewrites no row.
 std::uint64_t trial_checksum(const TrialInfo& t) {
-  return Digest("trials")
-      .integer(t.trial)
+  Digest d("trials");
+  d.integer(t.trial)
       .integer(t.iteration)
       .integer(t.abandoned)
       .integer(t.forced)
       .integer(static_cast<std::int64_t>(t.measured_hash))
-      .text(t.recorded_at)
-      .value();
+      .text(t.recorded_at);
+  if (t.pruned) d.text("pruned").integer(1);
+  return d.value();
 }
 
 std::uint64_t head_checksum(std::int64_t samples, std::int64_t axes, std::int64_t trials,
@@ -336,12 +340,14 @@ void Store::create(const std::filesystem::path& path, const std::string& job_yam
   }
 }
 
-Store::Store(const std::filesystem::path& path, Access access)
+Store::Store(const std::filesystem::path& path, Access access,
+             const std::function<void()>& before_migration_commit)
     : path_(path.string()),
       db_(checked_existing(path, access),
           access == Access::read_only ? Database::Mode::read_only : Database::Mode::read_write) {
   check_identity();
   configure(db_, access == Access::read_only);
+  if (version_ < schema_version && access == Access::read_write) migrate(before_migration_commit);
   const Head head = read_head();
   samples_ = static_cast<Eigen::Index>(head.samples);
   axes_ = static_cast<int>(head.axes);
@@ -404,6 +410,7 @@ void Store::check_identity() {
                        : "an SQLite file of another application");
   }
   if (version == schema_version) return;
+  version_ = static_cast<int>(version);
   // Another version: believed only when the meta table says the same (a flipped header byte is
   // damage, not a version).
   std::optional<std::int64_t> meta_version;
@@ -424,11 +431,41 @@ void Store::check_identity() {
     throw InputError(path_ + ": store schema version " + std::to_string(version) +
                      " was written by a newer ilc, expected version " +
                      std::to_string(schema_version) + " or older (upgrade ilc)");
+  if (version == 2) return;  // read as it is, migrated by the first read-write open
   throw InputError(path_ + ": store schema version " + std::to_string(version) +
-                   " was written by an older ilc without checksums, expected version " +
+                   " was written by an older ilc without checksums, expected version 2 or " +
                    std::to_string(schema_version) +
                    " (this ilc does not migrate it: read it with the older ilc, or start a new "
                    "store with 'ilc init')");
+}
+
+// Schema 2 -> 3 in one transaction: two columns with default 0, which the checksums leave out
+// (trial_checksum, AxisRow::checksum), so no row is rewritten; then the version in the header
+// and in meta. A crash before the commit leaves the schema-2 store as it was (the journal rolls
+// it back), and the next read-write open migrates again.
+void Store::migrate(const std::function<void()>& before_commit) {
+  db_.exec("BEGIN IMMEDIATE");
+  try {
+    std::int64_t version = 0;
+    {
+      auto st = db_.prepare("PRAGMA user_version");
+      if (st.step()) version = st.integer(0);
+    }
+    if (version == 2) {  // not migrated meanwhile by another process
+      db_.exec("ALTER TABLE trials ADD COLUMN pruned INTEGER NOT NULL DEFAULT 0");
+      db_.exec("ALTER TABLE trial_axes ADD COLUMN applied_from INTEGER NOT NULL DEFAULT 0");
+      db_.exec("UPDATE meta SET value = '3' WHERE key = 'schema_version'");
+      if (sqlite3_changes(db_.handle()) != 1) damaged("its meta table has no schema version");
+      db_.exec("PRAGMA user_version=3");
+      add_event("migrate", "schema 2 to 3 (applied inputs stored once, prune)");
+    }
+    if (before_commit) before_commit();
+    db_.exec("COMMIT");
+  } catch (...) {
+    rollback_transaction();
+    throw;
+  }
+  version_ = schema_version;
 }
 
 Store::Head Store::read_head() {
@@ -475,7 +512,8 @@ void Store::load_axes() {
     axis_names_[a] = st.text(1);
     const std::string algorithm = st.text(2);
     const std::string type = st.text(4);
-    const std::string label = "axis " + std::to_string(axis) + " (" + escape_for_message(axis_names_[a]) + ")";
+    const std::string label =
+        "axis " + std::to_string(axis) + " (" + escape_for_message(axis_names_[a]) + ")";
     Digest d = std::move(Digest("axes").integer(axis).text(axis_names_[a]).text(algorithm));
     std::uint64_t sum = 0;
     if (type == "null") {
@@ -526,8 +564,9 @@ void Store::rollback_transaction() {
 std::vector<TrialInfo> Store::verified_trials() {
   std::vector<TrialInfo> out;
   auto st = db_.prepare(
-      "SELECT trial, iteration, abandoned, forced, measured_hash, recorded_at, checksum FROM "
-      "trials ORDER BY trial");
+      std::string("SELECT trial, iteration, abandoned, forced, measured_hash, recorded_at, "
+                  "checksum, ") +
+      (version_ >= 3 ? "pruned" : "0") + " FROM trials ORDER BY trial");
   std::uint64_t digest = empty_digest;
   while (st.step()) {
     TrialInfo t;
@@ -539,8 +578,10 @@ std::vector<TrialInfo> Store::verified_trials() {
     t.measured_hash = static_cast<std::uint64_t>(st.integer(4));
     t.recorded_at = st.text(5);
     const auto sum = static_cast<std::uint64_t>(st.integer(6));
+    const std::int64_t pruned = st.integer(7);
+    t.pruned = pruned != 0;
     if ((abandoned != 0 && abandoned != 1) || (forced != 0 && forced != 1) ||
-        sum != trial_checksum(t))
+        (pruned != 0 && pruned != 1) || sum != trial_checksum(t))
       damaged("the row of trial record " + std::to_string(t.trial) + " (iteration " +
               std::to_string(iteration) + ") fails its checksum");
     digest = chain(digest, sum);
@@ -585,6 +626,8 @@ std::optional<TrialInfo> Store::find_measured(std::uint64_t hash,
   auto all = verified_trials();
   for (auto it = all.rbegin(); it != all.rend(); ++it) {
     if (it->abandoned || it->measured_hash != hash) continue;
+    // A pruned trial's signals are gone: its hash alone decides (64 bits; --force overrides).
+    if (it->pruned) return *it;
     bool same = true;
     for (int a = 0; a < axes_ && same; ++a) {
       const Eigen::VectorXd& m = measured[static_cast<std::size_t>(a)];
@@ -676,10 +719,11 @@ struct Store::AxisRow {
   std::int64_t clipped = 0, diverging = 0, growth = 0, next_iteration = 0;
   double next_p = 0.0;
   std::int64_t next_P_rows = 0;
+  std::int64_t applied_from = 0;  ///< schema 3; 0: the applied input is stored itself
 
   std::uint64_t checksum() const {
-    return Digest("trial_axes")
-        .integer(trial)
+    Digest d("trial_axes");
+    d.integer(trial)
         .integer(axis)
         .optional_real(kappa)
         .optional_real(p)
@@ -691,13 +735,17 @@ struct Store::AxisRow {
         .integer(growth)
         .integer(next_iteration)
         .real(next_p)
-        .integer(next_P_rows)
-        .value();
+        .integer(next_P_rows);
+    if (applied_from != 0) d.text("applied_from").integer(applied_from);
+    return d.value();
   }
-  static constexpr const char* columns =
-      "SELECT trial, axis, kappa, p, r_delta, norm_inf, norm_2, clipped, diverging, growth, "
-      "next_iteration, next_p, "
-      "next_P_rows, checksum FROM trial_axes ";
+  /// The SELECT of every column, for a store of this schema version.
+  static std::string columns(int version) {
+    return std::string(
+               "SELECT trial, axis, kappa, p, r_delta, norm_inf, norm_2, clipped, diverging, "
+               "growth, next_iteration, next_p, next_P_rows, checksum, ") +
+           (version >= 3 ? "applied_from" : "0") + " FROM trial_axes ";
+  }
   /// The row at the statement's current position; false when its checksum does not match.
   bool read(const Statement& st) {
     trial = st.integer(0);
@@ -713,19 +761,39 @@ struct Store::AxisRow {
     next_iteration = st.integer(10);
     next_p = st.real(11);
     next_P_rows = st.integer(12);
-    return static_cast<std::uint64_t>(st.integer(13)) == checksum() &&
+    applied_from = st.integer(14);
+    return static_cast<std::uint64_t>(st.integer(13)) == checksum() && applied_from >= 0 &&
            (clipped == 0 || clipped == 1) && (diverging == 0 || diverging == 1);
   }
 };
 
+Eigen::VectorXd Store::output_of(std::int64_t trial, int axis, const TrialInfo& by) {
+  const TrialInfo info = verified_trial(trial);
+  if (info.trial >= by.trial || info.pruned)
+    damaged(where(by, axis) + ": its applied input refers to trial record " +
+            std::to_string(trial) + ", which " +
+            (info.pruned ? std::string("was pruned") : std::string("is not an earlier trial")));
+  auto st = db_.prepare(AxisRow::columns(version_) + "WHERE trial = ? AND axis = ?");
+  st.bind(1, trial).bind(2, static_cast<std::int64_t>(axis));
+  AxisRow row;
+  if (!st.step()) damaged(where(info, axis) + ": its learning state is missing");
+  if (!row.read(st)) damaged(where(info, axis) + ": its learning state fails its checksum");
+  return signal(info, axis, row.clipped ? "output" : "u", static_cast<std::size_t>(samples_) * 8,
+                false);
+}
+
 std::vector<AxisRecord> Store::load(std::int64_t trial, int axes, bool signals) {
   const TrialInfo info = verified_trial(trial);
+  if (info.pruned)
+    throw InputError(path_ + ": " + where(info, -1) +
+                     ": its signals were pruned ('ilc prune'), expected a trial whose signals "
+                     "are kept (see 'ilc history')");
   if (axes != axes_)
     damaged("it has " + std::to_string(axes_) + " axes, the job " + std::to_string(axes));
   const auto n_bytes = static_cast<std::size_t>(samples_) * 8;
   std::vector<AxisRecord> out(static_cast<std::size_t>(axes));
   std::vector<bool> seen(static_cast<std::size_t>(axes), false);
-  auto st = db_.prepare(std::string(AxisRow::columns) + "WHERE trial = ? ORDER BY axis");
+  auto st = db_.prepare(AxisRow::columns(version_) + "WHERE trial = ? ORDER BY axis");
   st.bind(1, trial);
   while (st.step()) {
     AxisRow row;
@@ -763,9 +831,11 @@ std::vector<AxisRecord> Store::load(std::int64_t trial, int axes, bool signals) 
       r.next.P = Eigen::Map<Eigen::MatrixXd>(flat.data(), P_rows, P_rows);
     }
     r.output = r.clipped ? signal(info, axis, "output", n_bytes, false) : r.next.u;
+    r.applied_from = row.applied_from;
     if (signals) {
       r.measured = signal(info, axis, "measured", n_bytes, false);
-      r.applied = signal(info, axis, "applied", n_bytes, false);
+      r.applied = row.applied_from ? output_of(row.applied_from, axis, info)
+                                   : signal(info, axis, "applied", n_bytes, false);
     }
   }
   for (std::size_t a = 0; a < seen.size(); ++a)
@@ -821,6 +891,20 @@ std::int64_t Store::record(long iteration, std::uint64_t measured_hash, bool for
     st.step();
     t.trial = st.integer(0);
   }
+  // An applied input kept by reference names an earlier trial whose output is stored.
+  for (std::size_t i = 0; i < axes.size(); ++i) {
+    const std::int64_t from = axes[i].applied_from;
+    if (from == 0) continue;
+    bool ok = from > 0 && from < t.trial;
+    if (ok) {
+      const TrialInfo f = verified_trial(from);
+      ok = !f.pruned;
+    }
+    if (!ok)
+      throw Failure(path_ + ": axis " + escape_for_message(axis_names_[i]) +
+                    ": the applied input refers to trial record " + std::to_string(from) +
+                    ", expected an earlier trial with its signals; nothing recorded");
+  }
   const std::uint64_t trial_sum = trial_checksum(t);
   db_.prepare(
          "INSERT INTO trials(trial, iteration, abandoned, forced, measured_hash, recorded_at, "
@@ -839,8 +923,8 @@ std::int64_t Store::record(long iteration, std::uint64_t measured_hash, bool for
   auto st = db_.prepare(
       "INSERT INTO trial_axes(trial, axis, kappa, p, r_delta, norm_inf, norm_2, clipped, "
       "diverging, growth, "
-      "next_iteration, next_p, next_P_rows, checksum) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, "
-      "?, ?)");
+      "next_iteration, next_p, next_P_rows, checksum, applied_from) VALUES (?, ?, ?, ?, ?, ?, ?, "
+      "?, ?, ?, ?, ?, ?, ?, ?)");
   for (std::size_t i = 0; i < axes.size(); ++i) {
     const AxisRecord& r = axes[i];
     const int axis = static_cast<int>(i);
@@ -858,15 +942,16 @@ std::int64_t Store::record(long iteration, std::uint64_t measured_hash, bool for
     row.next_iteration = r.next.iteration;
     row.next_p = r.next.p;
     row.next_P_rows = r.next.P.rows();
+    row.applied_from = r.applied_from;
     st.bind(1, row.trial).bind(2, row.axis);
     st.bind(3, row.kappa).bind(4, row.p).bind(5, row.r_delta);
     st.bind(6, row.norm_inf).bind(7, row.norm_2);
     st.bind(8, row.clipped).bind(9, row.diverging).bind(10, row.growth);
     st.bind(11, row.next_iteration).bind(12, row.next_p).bind(13, row.next_P_rows);
-    st.bind(14, stored(row.checksum()));
+    st.bind(14, stored(row.checksum())).bind(15, row.applied_from);
     st.run();
     put_signal(t.trial, axis, "measured", r.measured);
-    put_signal(t.trial, axis, "applied", r.applied);
+    if (r.applied_from == 0) put_signal(t.trial, axis, "applied", r.applied);
     put_signal(t.trial, axis, "u", r.next.u);
     put_signal(t.trial, axis, "z_hat", r.next.z_hat);
     if (r.next.P.size() > 0) {
@@ -897,6 +982,78 @@ int Store::abandon_after(long iteration) {
   return changed;
 }
 
+Store::PruneResult Store::prune(int keep) {
+  if (keep < 1)
+    throw InputError("--keep-signals " + std::to_string(keep) +
+                     ": out of range, expected an integer >= 1 (the last trial's state is what "
+                     "the next update learns from)");
+  auto all = verified_trials();
+  // The last `keep` active trials (by record, which is by iteration among active trials).
+  std::vector<bool> kept(all.size(), false);
+  int left = keep;
+  for (std::size_t i = all.size(); i-- > 0 && left > 0;)
+    if (!all[i].abandoned) {
+      kept[i] = true;
+      --left;
+    }
+  std::map<std::int64_t, bool> pruning;  // record -> its signals are removed now or were before
+  for (std::size_t i = 0; i < all.size(); ++i) pruning[all[i].trial] = !kept[i];
+
+  PruneResult result;
+  // Kept trials whose applied input refers to a trial about to be pruned get their own copy.
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    if (!kept[i] || all[i].pruned) continue;
+    auto st = db_.prepare(AxisRow::columns(version_) + "WHERE trial = ? ORDER BY axis");
+    st.bind(1, all[i].trial);
+    std::vector<AxisRow> rows;
+    while (st.step()) {
+      AxisRow row;
+      if (!row.read(st) || row.axis < 0 || row.axis >= axes_)
+        damaged(where(all[i], static_cast<int>(row.axis)) +
+                ": its learning state fails its checksum");
+      rows.push_back(row);
+    }
+    for (AxisRow& row : rows) {
+      if (row.applied_from == 0 || !pruning.count(row.applied_from) ||
+          !pruning.at(row.applied_from))
+        continue;
+      const int axis = static_cast<int>(row.axis);
+      const Eigen::VectorXd applied = output_of(row.applied_from, axis, all[i]);
+      put_signal(all[i].trial, axis, "applied", applied);
+      row.applied_from = 0;
+      db_.prepare(
+             "UPDATE trial_axes SET applied_from = 0, checksum = ? WHERE trial = ? AND axis = ?")
+          .bind(1, stored(row.checksum()))
+          .bind(2, row.trial)
+          .bind(3, row.axis)
+          .run();
+      ++result.materialised;
+    }
+  }
+  Head head = read_head();
+  std::uint64_t digest = empty_digest;
+  auto del = db_.prepare("DELETE FROM signals WHERE trial = ?");
+  auto mark = db_.prepare("UPDATE trials SET pruned = 1, checksum = ? WHERE trial = ?");
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    TrialInfo& t = all[i];
+    if (!kept[i] && !t.pruned) {
+      del.bind(1, t.trial).run();
+      t.pruned = true;
+      mark.bind(1, stored(trial_checksum(t))).bind(2, t.trial).run();
+      result.pruned.push_back(t);
+    }
+    if (kept[i] && !t.pruned) result.reachable.push_back(t);
+    digest = chain(digest, trial_checksum(t));
+  }
+  head.digest = digest;
+  write_head(head);
+  add_event("prune", "kept the signals of " + std::to_string(result.reachable.size()) +
+                         " trials, pruned " + std::to_string(result.pruned.size()));
+  return result;
+}
+
+void Store::vacuum() { db_.exec("VACUUM"); }
+
 void Store::add_event(const std::string& kind, const std::string& detail) {
   db_.prepare("INSERT INTO events(at, kind, detail) VALUES (?, ?, ?)")
       .bind(1, now_utc())
@@ -911,7 +1068,7 @@ std::vector<HistoryRow> Store::history() {
   for (std::size_t i = 0; i < all.size(); ++i) index[all[i].trial] = i;
   std::vector<int> count(all.size(), 0);
   std::vector<HistoryRow> out;
-  auto st = db_.prepare(std::string(AxisRow::columns) + "ORDER BY trial, axis");
+  auto st = db_.prepare(AxisRow::columns(version_) + "ORDER BY trial, axis");
   while (st.step()) {
     AxisRow row;
     const bool ok = row.read(st);

@@ -10,6 +10,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <ilc/algorithms.hpp>
 #include <optional>
 #include <string>
@@ -25,7 +26,11 @@ struct AxisRecord {
   ilc::LearningState next;   ///< the learning state after the trial (u_{k+1} as computed)
   Eigen::VectorXd measured;  ///< y_k as read from the file
   Eigen::VectorXd applied;   ///< the input applied in trial k
-  Eigen::VectorXd output;    ///< u_{k+1} as written (clipped); equals next.u when !clipped
+  /// The record number of the trial whose output `applied` equals bit for bit (the usual case:
+  /// the machine applied what ilc wrote last); record() then does not store it again, and
+  /// load() reads it from that trial. 0: `applied` is stored itself.
+  std::int64_t applied_from = 0;
+  Eigen::VectorXd output;  ///< u_{k+1} as written (clipped); equals next.u when !clipped
   bool clipped = false;
   bool diverging = false;  ///< the watchdog fired on this trial
   int growth = 0;          ///< consecutive trials up to k in which |z|_2 grew
@@ -36,6 +41,7 @@ struct TrialInfo {
   long iteration = 0;      ///< k
   bool abandoned = false;
   bool forced = false;
+  bool pruned = false;  ///< its signals were removed by `ilc prune` (its summary rows stay)
   std::uint64_t measured_hash = 0;
   std::string recorded_at;
 };
@@ -54,8 +60,11 @@ std::uint64_t hash_signals(const std::vector<Eigen::VectorXd>& signals);
 
 class Store {
  public:
-  /// 2: checksums and the head row. Version 1 stores (no checksums) are refused.
-  static constexpr int schema_version = 2;
+  /// 3: an applied input equal to the previous trial's output is stored once (by reference,
+  /// trial_axes.applied_from) and trials can be pruned (trials.pruned). 2: checksums and the
+  /// head row; read as they are, migrated in place by the first read-write open (one
+  /// transaction, no row rewritten). Version 1 stores (no checksums) are refused.
+  static constexpr int schema_version = 3;
   static constexpr int application_id = 0x494C4331;  // "ILC1"
 
   enum class Access {
@@ -75,7 +84,12 @@ class Store {
   /// Opens an existing store. Throws InputError (exit 2) when the file is missing, is not an
   /// ilc store or was written by another schema version; Failure (exit 1) when it is an ilc
   /// store that is damaged.
-  explicit Store(const std::filesystem::path& path, Access access = Access::read_write);
+  /// A read-write open of a schema-2 store migrates it to schema 3 in one transaction;
+  /// before_migration_commit runs just before that commit (the crash tests' fault point).
+  explicit Store(const std::filesystem::path& path, Access access = Access::read_write,
+                 const std::function<void()>& before_migration_commit = {});
+  /// The schema version of the file as opened (2 only for a read-only open of a schema-2 store).
+  int version() const { return version_; }
 
   const std::string& path() const { return path_; }
   /// n, the samples per signal (from the checksummed head row).
@@ -101,13 +115,28 @@ class Store {
   std::optional<TrialInfo> find_measured(std::uint64_t hash,
                                          const std::vector<Eigen::VectorXd>& measured);
   /// All axes of a recorded trial. With signals = false the vectors in each record stay empty
-  /// except next.u, next.z_hat, next.P and output (what the next update needs).
+  /// except next.u, next.z_hat, next.P and output (what the next update needs). An applied
+  /// input stored by reference is read from the trial it refers to. Throws InputError for a
+  /// pruned trial.
   std::vector<AxisRecord> load(std::int64_t trial, int axes, bool signals);
   /// Appends trial `iteration` with one record per axis; returns its sequence number. Throws
   /// Failure (nothing recorded) when a value cannot be stored exactly (NaN, a signal of the
   /// wrong length).
   std::int64_t record(long iteration, std::uint64_t measured_hash, bool forced,
                       const std::vector<AxisRecord>& axes);
+  /// What prune() did.
+  struct PruneResult {
+    std::vector<TrialInfo> pruned;     ///< trials whose signals were removed now
+    std::vector<TrialInfo> reachable;  ///< active trials with signals: rollback --to reaches them
+    int materialised = 0;  ///< applied inputs copied from a pruned trial into a kept one
+  };
+  /// Removes the signals of every trial except the last `keep` active ones (keep >= 1: the last
+  /// trial's state is what the next update learns from); every trial's summary rows stay. A
+  /// kept trial whose applied input refers to a pruned trial gets its own copy first. Call
+  /// inside begin() / commit().
+  PruneResult prune(int keep);
+  /// VACUUM: gives the pages freed by prune() back to the file system (outside a transaction).
+  void vacuum();
   /// Marks the active trials after iteration as abandoned; returns how many.
   int abandon_after(long iteration);
   void add_event(const std::string& kind, const std::string& detail);
@@ -124,6 +153,7 @@ class Store {
   Database db_;
   Eigen::Index samples_ = 0;
   int axes_ = 0;
+  int version_ = schema_version;
   std::vector<std::string> axis_names_;
   std::vector<Eigen::VectorXd> references_;
 
@@ -132,6 +162,10 @@ class Store {
   Head read_head();
   void write_head(const Head& head);
   void load_axes();
+  void migrate(const std::function<void()>& before_commit);
+  /// The output sent after trial record `trial` (u_{k+1}, or the clipped output), for the
+  /// applied input of record `by` that refers to it.
+  Eigen::VectorXd output_of(std::int64_t trial, int axis, const TrialInfo& by);
   /// All trial rows in order, each checksum verified and the whole list checked against the head.
   std::vector<TrialInfo> verified_trials();
   TrialInfo verified_trial(std::int64_t trial);
