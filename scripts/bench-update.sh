@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Times one `ilc update` end to end (read the CSV, load the state from the store, one learning
 # step per axis in parallel, one SQLite transaction, write the CSV atomically) at n samples
-# per axis and several axes. Generates its own job and data in a scratch directory.
+# per axis and several axes, then `ilc export` of one trial and `ilc prune`; reports the peak
+# RSS of each and the store bytes each trial adds. Generates its own job and data in a scratch
+# directory.
 #
 #   scripts/bench-update.sh [N=1000000] [AXES=3] [ILC=build/apps/ilc/ilc]
 set -euo pipefail
@@ -65,26 +67,41 @@ timed() {
   local start end cpu=""
   start=$(date +%s.%N)
   if [[ -x /usr/bin/time ]]; then
-    /usr/bin/time -o cpu.txt -f "%U %S" "$ilc" "$@" >>log 2>&1 || { echo "bench-update: ilc $* failed:" >&2; cat log >&2; exit 1; }
-    cpu=$(awk '{ printf " (CPU %.2f s user + %.2f s sys)", $1, $2 }' cpu.txt)
+    /usr/bin/time -o cpu.txt -f "%U %S %M" "$ilc" "$@" >>log 2>&1 || { echo "bench-update: ilc $* failed:" >&2; cat log >&2; exit 1; }
+    cpu=$(awk '{ printf " (CPU %.2f s user + %.2f s sys, peak RSS %d MB)", $1, $2, $3 / 1024 }' cpu.txt)
   else
     "$ilc" "$@" >>log 2>&1 || { echo "bench-update: ilc $* failed:" >&2; cat log >&2; exit 1; }
   fi
   end=$(date +%s.%N)
   awk -v a="$start" -v b="$end" -v c="$cpu" 'BEGIN { printf "%.3f s%s", b - a, c }'
 }
+size() { stat -c %s "$1"; }
 t_init=$(timed init job.yaml --store s.db --out u0.csv)
+s_init=$(size s.db)
 t_u0=$(timed update --store s.db --measured y0.csv --out u1.csv)
+s_0=$(size s.db)
 t_u1=$(timed update --store s.db --measured y1.csv --out u2.csv)
+s_1=$(size s.db)
 t_dup=$(timed update --store s.db --measured y1.csv --out u2b.csv)
+gen 3 y2.csv
+t_u2=$(timed update --store s.db --measured y2.csv --out u3.csv)
+s_2=$(size s.db)
+t_export=$(timed export --store s.db --iteration 1 --out exported)
+t_prune=$(timed prune --store s.db --keep-signals 1)
+s_pruned=$(size s.db)
 
-mb() { echo "$(( $(stat -c %s "$1") / 1000000 )) MB"; }
+mb() { awk -v b="$1" 'BEGIN { printf "%.2f MB", b / 1e6 }'; }
 echo "ilc update, n = $n samples x $axes axes ($ilc)"
-echo "  measured CSV        $(mb y0.csv), output CSV $(mb u1.csv), store after 2 trials $(mb s.db)"
+echo "  measured CSV        $(mb "$(size y0.csv)"), output CSV $(mb "$(size u1.csv)")"
+echo "  store bytes         after init $(mb "$s_init"); trial 0 adds $(mb $((s_0 - s_init))) (applied = u0 stored), trial 1 adds $(mb $((s_1 - s_0))), trial 2 adds $(mb $((s_2 - s_1))) (applied = the last output: by reference)"
+echo "  signals per trial   $(mb $((3 * 8 * n * axes))) = 3 signals x 8 bytes x n x axes (measured, u, z_hat)"
 echo "  machine             $(nproc) cores, load average $(cut -d' ' -f1-3 /proc/loadavg)"
 echo "  ilc init            ${t_init}"
 echo "  ilc update trial 0  ${t_u0}"
 echo "  ilc update trial 1  ${t_u1}   <- one update between trials"
 echo "  duplicate submit    ${t_dup}   (rewrites u_2 without recording)"
+echo "  ilc update trial 2  ${t_u2}"
+echo "  ilc export trial 1  ${t_export}   (4 CSV files)"
+echo "  ilc prune --keep 1  ${t_prune}   (store $(mb "$s_2") -> $(mb "$s_pruned"))"
 [[ -n "${ILC_TIMING:-}" ]] && { echo "  phases (ILC_TIMING):"; grep 'timing' log | sed 's/^ilc: timing: /    /'; }
 true
