@@ -127,14 +127,6 @@ void PrintTo(const Case& c, std::ostream* os) { *os << c.name; }
 
 class BadInput : public ::testing::TestWithParam<Case> {};
 
-void sql(const fs::path& db, const std::string& statement) {
-  sqlite3* h = nullptr;
-  ASSERT_EQ(sqlite3_open(db.c_str(), &h), SQLITE_OK);
-  ASSERT_EQ(sqlite3_exec(h, statement.c_str(), nullptr, nullptr, nullptr), SQLITE_OK)
-      << sqlite3_errmsg(h);
-  sqlite3_close(h);
-}
-
 TEST_P(BadInput, ExitsWithStatus2OneLineAndLeavesTheStoreUnchanged) {
   const Case& c = GetParam();
   ScratchDir dir;

@@ -64,14 +64,6 @@ std::int64_t query(const fs::path& db, const std::string& sql) {
   return v;
 }
 
-void exec(const fs::path& db, const std::string& sql) {
-  sqlite3* h = nullptr;
-  ASSERT_EQ(sqlite3_open(db.c_str(), &h), SQLITE_OK);
-  ASSERT_EQ(sqlite3_exec(h, sql.c_str(), nullptr, nullptr, nullptr), SQLITE_OK)
-      << sqlite3_errmsg(h);
-  sqlite3_close(h);
-}
-
 Result update(const fs::path& dir, const std::string& y, const std::string& out,
               const std::string& store = "s.db") {
   return run_ilc({"update", "--store", store, "--measured", y, "--out", out}, dir);
@@ -153,7 +145,7 @@ TEST(StoreSchema3, AnAppliedInputEqualToTheLastOutputIsStoredOnce) {
 TEST(StoreSchema3, AReferenceToTheAppliedInputIsChecksummed) {
   ScratchDir dir;
   make_store(dir, 3, 40);
-  exec(dir / "s.db", "UPDATE trial_axes SET applied_from = 1 WHERE trial = 3 AND axis = 0");
+  sql(dir / "s.db", "UPDATE trial_axes SET applied_from = 1 WHERE trial = 3 AND axis = 0");
   write_text(dir / "y3.csv", csv(axes, plant(read_csv(dir / "u3.csv", axes, 40), 3)));
   const std::string before = read_text(dir / "s.db");
   auto r = update(dir.path(), "y3.csv", "u4.csv");

@@ -149,14 +149,6 @@ void put_bytes(const fs::path& p, const std::string& bytes) {
   f.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
 }
 
-void sql(const fs::path& db, const std::string& statement) {
-  sqlite3* h = nullptr;
-  ASSERT_EQ(sqlite3_open(db.c_str(), &h), SQLITE_OK);
-  ASSERT_EQ(sqlite3_exec(h, statement.c_str(), nullptr, nullptr, nullptr), SQLITE_OK)
-      << sqlite3_errmsg(h);
-  sqlite3_close(h);
-}
-
 // A store s.db after init and `trials` updates (y_k = signals(k)), in dir.
 void make_store(const ShmDir& dir, int trials, Eigen::Index samples = n) {
   write_text(dir / "job.yaml", job_text(samples));

@@ -80,6 +80,9 @@ std::string csv(const std::vector<std::string>& names, const std::vector<Eigen::
 std::vector<Eigen::VectorXd> read_csv(const fs::path& path, const std::vector<std::string>& names,
                                       Eigen::Index n);
 
+/// Runs SQL statements on a store (to damage or inspect it); a failure fails the test.
+void sql(const fs::path& db, const std::string& statement);
+
 /// Bitwise equality of two vectors, with a message naming the first difference.
 ::testing::AssertionResult bit_equal(const Eigen::VectorXd& a, const Eigen::VectorXd& b);
 
