@@ -198,8 +198,9 @@ Header parse_header(std::string_view header, const Where& where,
   }
   for (std::size_t a = 0; a < axes.size(); ++a)
     if (!h.seen[a] && all_required)
-      throw InputError(where(1, 1) + "missing column '" + escape_for_message(axes[a]) + "' for axis " +
-                       escape_for_message(axes[a]) + ", expected " + expected_header);
+      throw InputError(where(1, 1) + "missing column '" + escape_for_message(axes[a]) +
+                       "' for axis " + escape_for_message(axes[a]) + ", expected " +
+                       expected_header);
   return h;
 }
 
@@ -351,49 +352,69 @@ namespace {
 void format_rows(std::string& out, const std::vector<Eigen::VectorXd>& columns,
                  std::optional<double> sample_time, Eigen::Index from, Eigen::Index to) {
   out.reserve(static_cast<std::size_t>(to - from) * (columns.size() + (sample_time ? 1 : 0)) * 24);
-  char buf[32];
+  // One row at a time into a buffer, then appended: the shared formatter (numbers.hpp,
+  // ilc::format_value_to) without a temporary string per value.
+  std::vector<char> row((columns.size() + 1) * (ilc::format_value_max + 1) + 1);
   for (Eigen::Index t = from; t < to; ++t) {
+    char* p = row.data();
     bool first = true;
     if (sample_time) {
-      auto r = std::to_chars(buf, buf + sizeof buf, static_cast<double>(t) * *sample_time);
-      out.append(buf, r.ptr);
+      p = write_number(p, static_cast<double>(t) * *sample_time);
       first = false;
     }
     for (const auto& col : columns) {
-      if (!first) out += ',';
+      if (!first) *p++ = ',';
       first = false;
-      auto r = std::to_chars(buf, buf + sizeof buf, col[t]);
-      out.append(buf, r.ptr);
+      p = write_number(p, col[t]);
     }
-    out += '\n';
+    *p++ = '\n';
+    out.append(row.data(), p);
   }
 }
 
-// The header and the rows in pieces, formatted by several threads for large signals.
-std::vector<std::string> format_parts(const std::vector<std::string>& axes,
-                                      const std::vector<Eigen::VectorXd>& columns,
-                                      std::optional<double> sample_time) {
-  const Eigen::Index n = columns.empty() ? 0 : columns.front().size();
-  const unsigned threads = worker_count(n);
-  std::vector<std::string> parts(threads + 1);
-  std::string& header = parts[0];
+std::string header_line(const std::vector<std::string>& axes, std::optional<double> sample_time) {
+  std::string header;
   if (sample_time) header += "time";
   for (std::size_t a = 0; a < axes.size(); ++a) {
     if (a > 0 || sample_time) header += ',';
     header += axes[a];
   }
   header += '\n';
-  std::vector<std::thread> pool;
-  for (unsigned t = 0; t < threads; ++t) {
-    const Eigen::Index from = n * t / threads, to = n * (t + 1) / threads;
-    if (threads == 1)
-      format_rows(parts[1], columns, sample_time, from, to);
-    else
-      pool.emplace_back(
-          [&, t, from, to] { format_rows(parts[t + 1], columns, sample_time, from, to); });
+  return header;
+}
+
+/// Rows per block of the streamed writer: a few MB of text per thread, reused block after
+/// block, so that a 10^6-row file never needs its whole text in memory (fresh memory costs
+/// page faults on the order of the formatting itself).
+constexpr Eigen::Index stream_block_rows = 1 << 15;
+
+// The CSV text in order, handed to sink in pieces: in rounds, `threads` workers format
+// consecutive blocks of rows into their own reused buffers, then sink gets the blocks in order.
+template <class Sink>
+void stream_signals(const std::vector<std::string>& axes,
+                    const std::vector<Eigen::VectorXd>& columns, std::optional<double> sample_time,
+                    Sink&& sink) {
+  const Eigen::Index n = columns.empty() ? 0 : columns.front().size();
+  sink(header_line(axes, sample_time));
+  const unsigned threads = worker_count(n);
+  std::vector<std::string> buffers(threads);
+  for (Eigen::Index round = 0; round < n; round += stream_block_rows * threads) {
+    auto block = [&](unsigned t) {
+      const Eigen::Index from = std::min(n, round + stream_block_rows * t);
+      const Eigen::Index to = std::min(n, from + stream_block_rows);
+      buffers[t].clear();
+      format_rows(buffers[t], columns, sample_time, from, to);
+    };
+    if (threads == 1) {
+      block(0);
+    } else {
+      std::vector<std::thread> pool;
+      for (unsigned t = 1; t < threads; ++t) pool.emplace_back(block, t);
+      block(0);
+      for (auto& th : pool) th.join();
+    }
+    for (const auto& b : buffers) sink(std::string_view(b));
   }
-  for (auto& th : pool) th.join();
-  return parts;
 }
 
 }  // namespace
@@ -402,7 +423,7 @@ std::string format_signals(const std::vector<std::string>& axes,
                            const std::vector<Eigen::VectorXd>& columns,
                            std::optional<double> sample_time) {
   std::string out;
-  for (const auto& part : format_parts(axes, columns, sample_time)) out += part;
+  stream_signals(axes, columns, sample_time, [&](std::string_view part) { out += part; });
   return out;
 }
 
@@ -418,8 +439,9 @@ void write_signals(const std::filesystem::path& path, const std::vector<std::str
     case SignalFormat::csv:
       break;
   }
-  const auto parts = format_parts(axes, columns, sample_time);
-  write_file_atomic(path, std::vector<std::string_view>(parts.begin(), parts.end()));
+  AtomicFileWriter file(path);
+  stream_signals(axes, columns, sample_time, [&](std::string_view part) { file.write(part); });
+  file.commit();
 }
 
 }  // namespace ilc::app

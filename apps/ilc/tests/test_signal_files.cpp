@@ -25,7 +25,7 @@ using ilc::test::run_ilc;
 using ilc::test::ScratchDir;
 using ilc::test::write_text;
 
-const fs::path data_dir = ILC_SIGNAL_DATA_DIR;
+const fs::path data_dir = fs::path(ILC_TEST_DATA_DIR) / "signals";
 const std::vector<std::string> axes = {"joint1", "joint2"};
 
 // The columns every reference file holds (values with every kind of double: subnormal,

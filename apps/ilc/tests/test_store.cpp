@@ -149,14 +149,6 @@ void put_bytes(const fs::path& p, const std::string& bytes) {
   f.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
 }
 
-void sql(const fs::path& db, const std::string& statement) {
-  sqlite3* h = nullptr;
-  ASSERT_EQ(sqlite3_open(db.c_str(), &h), SQLITE_OK);
-  ASSERT_EQ(sqlite3_exec(h, statement.c_str(), nullptr, nullptr, nullptr), SQLITE_OK)
-      << sqlite3_errmsg(h);
-  sqlite3_close(h);
-}
-
 // A store s.db after init and `trials` updates (y_k = signals(k)), in dir.
 void make_store(const ShmDir& dir, int trials, Eigen::Index samples = n) {
   write_text(dir / "job.yaml", job_text(samples));
@@ -334,7 +326,7 @@ TEST(StoreIdentity, DamagedHeaderIsExit1NotNotAStore) {
   const std::vector<Flip> flips = {
       {0, 0x01, "the store is damaged: SQLite cannot read it"},  // the magic string
       {70, 0x10, "the store is damaged: the application id in its header is"},
-      {63, 0x04,
+      {63, 0x05,  // user_version 3 ^ 5 = 6
        "the store is damaged: the schema version in its header is 6 and its meta table disagrees"},
   };
   for (const auto& f : flips) {
