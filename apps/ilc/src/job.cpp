@@ -1,5 +1,6 @@
 #include "job.hpp"
 
+#include <yaml-cpp/eventhandler.h>
 #include <yaml-cpp/yaml.h>
 
 #include <Eigen/Eigenvalues>
@@ -12,6 +13,7 @@
 #include <ilc/types.hpp>
 #include <new>
 #include <set>
+#include <sstream>
 
 #include "errors.hpp"
 #include "numbers.hpp"
@@ -311,20 +313,69 @@ std::vector<std::string> Job::axis_names() const {
 
 namespace {
 
+/// Where a YAML document starts and where its first node is (an event handler that builds
+/// nothing).
+class DocumentMarks final : public YAML::EventHandler {
+ public:
+  bool started = false;
+  YAML::Mark start, content;
+  void OnDocumentStart(const YAML::Mark& mark) override {
+    started = true;
+    start = content = mark;
+  }
+  void OnDocumentEnd() override {}
+  void OnNull(const YAML::Mark& mark, YAML::anchor_t) override { first(mark); }
+  void OnAlias(const YAML::Mark& mark, YAML::anchor_t) override { first(mark); }
+  void OnScalar(const YAML::Mark& mark, const std::string&, YAML::anchor_t,
+                const std::string&) override {
+    first(mark);
+  }
+  void OnSequenceStart(const YAML::Mark& mark, const std::string&, YAML::anchor_t,
+                       YAML::EmitterStyle::value) override {
+    first(mark);
+  }
+  void OnSequenceEnd() override {}
+  void OnMapStart(const YAML::Mark& mark, const std::string&, YAML::anchor_t,
+                  YAML::EmitterStyle::value) override {
+    first(mark);
+  }
+  void OnMapEnd() override {}
+
+ private:
+  bool seen_ = false;
+  void first(const YAML::Mark& mark) {
+    if (!seen_) content = mark;
+    seen_ = true;
+  }
+};
+
 /// The one document of a job file (a second document is an error: its keys would be lost).
+/// Not YAML::LoadAll: yaml-cpp 0.7 loops forever in it when the parser stops advancing on a
+/// token it cannot place (a stray ',' at the start of the file; found by the fuzzer). The first
+/// document is loaded, then one more document is asked for: a "second document" that starts
+/// where the first one did is the parser not advancing.
 YAML::Node load_document(const std::string& yaml_text, const std::string& source) {
-  std::vector<YAML::Node> docs;
   try {
-    docs = YAML::LoadAll(yaml_text);
+    YAML::Node doc = YAML::Load(yaml_text);
+    std::istringstream in(yaml_text);
+    YAML::Parser parser(in);
+    DocumentMarks first, second;
+    if (parser.HandleNextDocument(first) && parser.HandleNextDocument(second) && second.started) {
+      if (second.start.pos <= first.start.pos)
+        throw InputError(source +
+                         ":1:1: YAML syntax error: content the parser cannot place at "
+                         "the start of the file (a stray ',', ']' or '}'?), expected a mapping "
+                         "of the job's keys");
+      throw InputError(source + ":" + std::to_string(std::max(1, second.content.line + 1)) +
+                       ": a second YAML document, expected one job per file (remove the '---' "
+                       "line)");
+    }
+    return doc;
   } catch (const YAML::Exception& e) {
     throw InputError(source + ":" + std::to_string(e.mark.line + 1) + ":" +
                      std::to_string(e.mark.column + 1) +
                      ": YAML syntax error: " + escape_for_message(e.msg));
   }
-  if (docs.size() > 1)
-    throw InputError(source + ":" + std::to_string(std::max(1, docs[1].Mark().line + 1)) +
-                     ": a second YAML document, expected one job per file (remove the '---' line)");
-  return docs.empty() ? YAML::Node() : docs.front();
 }
 
 /// The top-level keys: samples, sample_time, time_column (axes are parsed by parse_axis).

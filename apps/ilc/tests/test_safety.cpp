@@ -550,6 +550,9 @@ TEST(StrictNumbers, QuotedNumbersAndASecondDocumentAreErrors) {
             "job.yaml:5: axes[0].zeta: got the quoted text '10', expected a number"},
            {"samples: 5\n" + tail + "---\nsamples: 6\n",
             "job.yaml:6: a second YAML document, expected one job per file"},
+           // yaml-cpp 0.7's LoadAll never returns on this (found by fuzz_job).
+           {", a\nb: c: {d\n" + tail,
+            "job.yaml:1:1: YAML syntax error: content the parser cannot place at the start"},
            {"samples: 5\nsample_time: 0.1\ntime_column: \"true\"\n" + tail,
             "job.yaml:3: time_column: got the quoted text 'true', expected true or false"},
        }) {
