@@ -24,15 +24,6 @@ std::string_view trim(std::string_view s) {
   return s;
 }
 
-std::string join(const std::vector<std::string>& names) {
-  std::string out;
-  for (const auto& n : names) {
-    if (!out.empty()) out += ", ";
-    out += escape_for_message(n);
-  }
-  return out;
-}
-
 // A value from the file, quoted for a message: at most 40 bytes of it, control bytes escaped.
 std::string shown(std::string_view s) {
   constexpr std::size_t max_len = 40;
@@ -185,7 +176,7 @@ Header parse_header(std::string_view header, const Where& where,
         if (name == "time")
           throw InputError(where(1, col) + "column 'time' must be the first column");
         throw InputError(where(1, col) + "unknown column " + shown(name) +
-                         ", expected one of the job's axes (" + join(axes) + ")");
+                         ", expected one of the job's axes (" + join_for_message(axes) + ")");
       }
       if (h.seen[static_cast<std::size_t>(axis)])
         throw InputError(where(1, col) + "column " + shown(name) + " appears twice");
@@ -282,7 +273,8 @@ std::vector<Eigen::VectorXd> parse_signals(std::string_view text, const std::str
                                            const std::vector<std::string>& axes, Eigen::Index n,
                                            bool all_required) {
   const Where where{escape_for_message(source)};
-  const std::string expected_header = "a header line naming the columns (" + join(axes) + ")";
+  const std::string expected_header =
+      "a header line naming the columns (" + join_for_message(axes) + ")";
   // A UTF-8 byte order mark is tolerated (spreadsheets write one).
   if (text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);
   if (trim(text).empty() || text.find_first_not_of(" \t\r\n") == std::string_view::npos)

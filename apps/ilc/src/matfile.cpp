@@ -41,15 +41,6 @@ struct VarFreer {
 using MatPtr = std::unique_ptr<mat_t, MatCloser>;
 using VarPtr = std::unique_ptr<matvar_t, VarFreer>;
 
-std::string join(const std::vector<std::string>& names) {
-  std::string out;
-  for (const auto& n : names) {
-    if (!out.empty()) out += ", ";
-    out += escape_for_message(n);
-  }
-  return out;
-}
-
 const char* class_name(matio_classes c) {
   switch (c) {
     case MAT_C_DOUBLE:
@@ -172,7 +163,7 @@ std::vector<Eigen::VectorXd> read_mat(const std::filesystem::path& path,
                                       bool all_required) {
   const std::string source = escape_for_message(path.string());
   const std::string expected_file = "a MAT-file with one double vector of " + std::to_string(n) +
-                                    " samples per axis (" + join(axes) + ")";
+                                    " samples per axis (" + join_for_message(axes) + ")";
   MatPtr mat = open_mat(path, source, expected_file);
   const std::size_t count = static_cast<std::size_t>(n);
   const std::string expected_vector =
@@ -197,11 +188,11 @@ std::vector<Eigen::VectorXd> read_mat(const std::filesystem::path& path,
   }
   const std::string expected_matrix = "a real double " + std::to_string(n) + "x" +
                                       std::to_string(axes.size()) + " matrix (samples x the axes " +
-                                      join(axes) + ")";
+                                      join_for_message(axes) + ")";
   VarPtr var =
       read_double(mat.get(), source, "signals", count * axes.size(), true, expected_matrix);
   if (!var)
-    throw InputError(source + ": no variable named after an axis (" + join(axes) +
+    throw InputError(source + ": no variable named after an axis (" + join_for_message(axes) +
                      ") and no matrix 'signals', expected " + expected_file);
   if (var->dims[0] != count)
     throw InputError(source + ": variable 'signals' is " + dims_text(*var) + ", expected " +

@@ -27,15 +27,6 @@ std::string quoted(std::string_view s) {
   return out;
 }
 
-std::string join(const std::vector<std::string>& names) {
-  std::string out;
-  for (const auto& n : names) {
-    if (!out.empty()) out += ", ";
-    out += escape_for_message(n);
-  }
-  return out;
-}
-
 // ---------------------------------------------------------------------------------------------
 // The header: a Python literal (dict, tuple, list, str, int, True/False/None), parsed strictly.
 // ---------------------------------------------------------------------------------------------
@@ -298,8 +289,8 @@ std::vector<Eigen::VectorXd> parse_npy(std::string_view bytes, const std::string
                                        const std::vector<std::string>& axes, Eigen::Index n,
                                        bool all_required) {
   const std::string source = escape_for_message(source_raw);
-  const std::string expected_file =
-      "an .npy file of " + std::to_string(n) + " float64 samples per axis (" + join(axes) + ")";
+  const std::string expected_file = "an .npy file of " + std::to_string(n) +
+                                    " float64 samples per axis (" + join_for_message(axes) + ")";
   const NpyHeader h = read_header(bytes, source, expected_file);
   const Literal* descr = &h.descr;
   const std::vector<long long>& shape = h.shape;
@@ -320,8 +311,8 @@ std::vector<Eigen::VectorXd> parse_npy(std::string_view bytes, const std::string
         hint = " (this one is axes x samples: save its transpose, a.T)";
       throw InputError(source + ": a plain array of shape " + shape_text(shape) + ", expected " +
                        shape_text({N, A}) + " (" + std::to_string(N) +
-                       " samples in the job x the axes " + join(axes) + " in the job's order)" +
-                       hint);
+                       " samples in the job x the axes " + join_for_message(axes) +
+                       " in the job's order)" + hint);
     }
     fortran_order = h.fortran && matrix;
     for (long long a = 0; a < A; ++a) field_axis.push_back(static_cast<int>(a));
@@ -338,7 +329,7 @@ std::vector<Eigen::VectorXd> parse_npy(std::string_view bytes, const std::string
         throw InputError(source +
                          ": a field of 'descr' that is not ('name', '<f8'), expected "
                          "one float64 field per axis (" +
-                         join(axes) + ")");
+                         join_for_message(axes) + ")");
       const std::string& name = field.items[0].text;
       if (field.items.size() > 2)
         throw InputError(source + ": field " + quoted(name) +
@@ -350,7 +341,8 @@ std::vector<Eigen::VectorXd> parse_npy(std::string_view bytes, const std::string
       if (axis == -2 && name == "time") axis = -1;
       if (axis == -2)
         throw InputError(source + ": unknown field " + quoted(name) +
-                         ", expected one of the job's axes (" + join(axes) + ") or 'time'");
+                         ", expected one of the job's axes (" + join_for_message(axes) +
+                         ") or 'time'");
       if (axis >= 0) {
         if (seen[static_cast<std::size_t>(axis)])
           throw InputError(source + ": field " + quoted(name) + " appears twice");
@@ -363,7 +355,7 @@ std::vector<Eigen::VectorXd> parse_npy(std::string_view bytes, const std::string
         if (!seen[a])
           throw InputError(source + ": no field " + quoted(axes[a]) + " for axis " +
                            escape_for_message(axes[a]) + ", expected one float64 field per axis (" +
-                           join(axes) + ")");
+                           join_for_message(axes) + ")");
   } else {
     throw InputError(source +
                      ": 'descr' is neither a type string nor a list of fields, expected "

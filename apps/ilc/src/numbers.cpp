@@ -98,4 +98,13 @@ std::string escape_for_message(std::string_view s) {
   return out;
 }
 
+std::string join_for_message(const std::vector<std::string>& names) {
+  std::string out;
+  for (const auto& n : names) {
+    if (!out.empty()) out += ", ";
+    out += escape_for_message(n);
+  }
+  return out;
+}
+
 }  // namespace ilc::app

@@ -6,6 +6,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace ilc::app {
 
@@ -31,5 +32,7 @@ std::string json_string(std::string_view s);
 /// newline, escape, DEL, ...) become \xNN; everything else, UTF-8 included, is kept. Escaping
 /// twice gives the same text as once, so a reader's message may be escaped again by main.
 std::string escape_for_message(std::string_view s);
+/// Names (axes, columns, fields) for a message: each escaped, separated by ", ".
+std::string join_for_message(const std::vector<std::string>& names);
 
 }  // namespace ilc::app
