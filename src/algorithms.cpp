@@ -64,8 +64,8 @@ KalmanIlc::KalmanIlc(LqOperatorPtr lq, KalmanOptions options)
   options_.validate();
 }
 
-std::string_view KalmanIlc::name() const {
-  switch (options_.rule) {
+std::string_view algorithm_name(GainRule rule) {
+  switch (rule) {
     case GainRule::adaptive:
       return "adaptive";
     case GainRule::fixed:
@@ -75,6 +75,8 @@ std::string_view KalmanIlc::name() const {
   }
   return "kalman";
 }
+
+std::string_view KalmanIlc::name() const { return algorithm_name(options_.rule); }
 
 Eigen::Index KalmanIlc::samples() const { return lq_->samples(); }
 

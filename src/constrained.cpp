@@ -507,17 +507,7 @@ ConstrainedKalmanIlc::ConstrainedKalmanIlc(const TransferFunction& G, const LqWe
   options_.validate();
 }
 
-std::string_view ConstrainedKalmanIlc::name() const {
-  switch (options_.rule) {
-    case GainRule::adaptive:
-      return "adaptive";
-    case GainRule::fixed:
-      return "fixed_gain";
-    case GainRule::kalman:
-      return "kalman";
-  }
-  return "kalman";
-}
+std::string_view ConstrainedKalmanIlc::name() const { return algorithm_name(options_.rule); }
 
 LearningState ConstrainedKalmanIlc::initial_state() const {
   LearningState s;

@@ -112,6 +112,10 @@ enum class GainRule {
   kalman,    ///< time-varying Kalman filter with r_Delta,k = r_Delta_d (Sections II-B, II-D)
 };
 
+/// The algorithm's name for the rule, as the job file spells it: "adaptive", "fixed_gain",
+/// "kalman" (LearningAlgorithm::name of the Kalman family, constrained or not).
+std::string_view algorithm_name(GainRule rule);
+
 struct KalmanOptions {
   GainRule rule = GainRule::adaptive;
   double p0 = 1e4;
