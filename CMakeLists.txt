@@ -59,13 +59,15 @@ if(ILC_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
-  # The installed package used from the outside: a fresh library-only configure of a copy of
-  # this tree, installed to a prefix, and a find_package(ilc) consumer built and run against it.
-  add_test(NAME ilc_find_package
-    COMMAND ${CMAKE_COMMAND} -D SOURCE_DIR=${PROJECT_SOURCE_DIR}
-            -D WORK_DIR=${PROJECT_BINARY_DIR}/find-package-test
-            -P ${PROJECT_SOURCE_DIR}/cmake/test/find-package/run.cmake)
-  set_tests_properties(ilc_find_package PROPERTIES LABELS install TIMEOUT 600)
+  if(ILC_INSTALL)
+    # The installed package used from the outside: this build installed to a prefix, and a
+    # find_package(ilc) consumer built and run against it.
+    add_test(NAME ilc_find_package
+      COMMAND ${CMAKE_COMMAND} -D BUILD_DIR=${PROJECT_BINARY_DIR}
+              -D WORK_DIR=${PROJECT_BINARY_DIR}/find-package-test
+              -P ${PROJECT_SOURCE_DIR}/cmake/test/find-package/run.cmake)
+    set_tests_properties(ilc_find_package PROPERTIES LABELS install TIMEOUT 300)
+  endif()
 endif()
 if(ILC_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)

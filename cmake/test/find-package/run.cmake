@@ -1,18 +1,12 @@
-# ctest driver: configure a throw-away copy of the project (library only) from scratch, install
-# it to a prefix, then configure, build and run the consumer against the installed package.
-# -D SOURCE_DIR=... -D WORK_DIR=... [-D GENERATOR=...]
-foreach(v SOURCE_DIR WORK_DIR)
+# ctest driver: install the build tree BUILD_DIR to a throw-away prefix, then configure, build
+# and run the consumer (this directory) against the installed package alone.
+# -D BUILD_DIR=... -D WORK_DIR=...
+foreach(v BUILD_DIR WORK_DIR)
   if(NOT DEFINED ${v})
     message(FATAL_ERROR "run.cmake: -D ${v}=... is required")
   endif()
 endforeach()
 file(REMOVE_RECURSE ${WORK_DIR})
-set(copy ${WORK_DIR}/src)
-file(MAKE_DIRECTORY ${copy})
-file(COPY ${SOURCE_DIR}/CMakeLists.txt ${SOURCE_DIR}/include ${SOURCE_DIR}/src DESTINATION ${copy})
-if(EXISTS ${SOURCE_DIR}/cmake)
-  file(COPY ${SOURCE_DIR}/cmake DESTINATION ${copy})
-endif()
 
 function(step what)
   execute_process(COMMAND ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE out)
@@ -23,14 +17,9 @@ function(step what)
   set(step_output "${out}" PARENT_SCOPE)
 endfunction()
 
-# Debug at -O0 without -g: the packaging is what is tested, and Eigen-heavy code compiles
-# several times faster unoptimised.
-step("configure the library"
-  ${CMAKE_COMMAND} -S ${copy} -B ${WORK_DIR}/build -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG=-O0
-  -DCMAKE_INSTALL_PREFIX=${WORK_DIR}/prefix -DILC_BUILD_TESTS=OFF -DILC_BUILD_BENCHMARKS=OFF
-  -DILC_BUILD_EXAMPLES=OFF -DILC_BUILD_APP=OFF -DILC_BUILD_ROBOT=OFF)
-step("build the library" ${CMAKE_COMMAND} --build ${WORK_DIR}/build -j2)
-step("install" ${CMAKE_COMMAND} --install ${WORK_DIR}/build)
+# The library as this build made it, installed to a prefix of its own: what `cmake --install`
+# gives a user, without compiling the library a second time.
+step("install" ${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${WORK_DIR}/prefix)
 step("configure the consumer"
   ${CMAKE_COMMAND} -S ${CMAKE_CURRENT_LIST_DIR} -B ${WORK_DIR}/consumer -DCMAKE_BUILD_TYPE=Debug
   -DCMAKE_CXX_FLAGS_DEBUG=-O0
