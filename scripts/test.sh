@@ -20,8 +20,10 @@ if ! ctest --test-dir build -N -R '^python_tests$' | grep -q 'Total Tests: 1$'; 
 fi
 # --- end of the Python block
 
+# -g1: line tables only, enough for the sanitizers' file:line stack traces, and a lighter
+# compile and link than full debug information.
 cmake -S . -B build-sanitize -DCMAKE_BUILD_TYPE=Debug -DILC_WERROR=ON -DILC_SANITIZE=ON \
-  -DILC_BUILD_BENCHMARKS=OFF -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g"
+  -DILC_BUILD_BENCHMARKS=OFF -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g1"
 cmake --build build-sanitize -j"$jobs"
 # -LE install: the find-package test builds its own, unsanitised copy of the library from
 # scratch (two minutes); the Release stage above has run it.
