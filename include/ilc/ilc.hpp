@@ -12,6 +12,8 @@
 #include "ilc/identification.hpp"
 #include "ilc/lifted.hpp"
 #include "ilc/limits.hpp"
+#include "ilc/mimo_lq.hpp"
+#include "ilc/mimo_system.hpp"
 #include "ilc/model_free.hpp"
 #include "ilc/lq.hpp"
 #include "ilc/noise.hpp"
