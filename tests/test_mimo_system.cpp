@@ -202,27 +202,32 @@ TEST(MimoModelOperator, DenseAndStructuredEqualTheLiftedProduct) {
   }
 }
 
-// A gradient ILC on a coupled group, with the true plant as the model, is monotonic for
-// 0 < beta < 2 / |G|^2: the SISO algorithm runs on the stacked signals unchanged.
-TEST(MimoModelOperator, GradientIlcOnACoupledGroupConverges) {
+// A gradient ILC on a coupled group, with the true plant as the model: the SISO algorithm runs on
+// the stacked signals unchanged, so e_k = (I - beta G G^T)^k e_0 with the block G, monotonic in
+// |e|_2 for 0 < beta < 2 / |G|^2.
+TEST(MimoModelOperator, GradientIlcOnACoupledGroupFollowsTheBlockRecursion) {
   std::mt19937_64 rng(4);
   const TransferMatrix G = random_coupled(rng, 2, 2);
   const Eigen::Index n = 80;
-  const Matrix L = G.lifted(n);
+  const Matrix L = lifted_by_loops(G, n);
   const double norm2 = Eigen::JacobiSVD<Matrix>(L).singularValues()(0);
   GradientOptions options;
   options.beta = 1.0 / (norm2 * norm2);
   const GradientIlc ilc(make_model_operator(G, n), options);
   const Vector d = random_vector(rng, 2 * n);
+  const Matrix E = Matrix::Identity(2 * n, 2 * n) - options.beta * L * L.transpose();
   LearningState s = ilc.initial_state();
+  Vector expected = d;
   double last = d.norm();
   for (int k = 0; k < 10; ++k) {
     const Vector z = L * s.u + d;
+    ILC_EXPECT_NEAR_REL(z, expected, 1e-11);
     EXPECT_LE(z.norm(), last * (1 + 1e-12));
     last = z.norm();
     ilc.step(s, z);
+    expected = E * expected;
   }
-  EXPECT_LT(last, 0.9 * d.norm());
+  EXPECT_LT(last, d.norm());
 }
 
 TEST(MimoLqWeights, FilterPerInputAndBadValues) {
