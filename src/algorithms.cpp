@@ -112,17 +112,21 @@ TrialReport KalmanIlc::do_step(LearningState& state, const Vector& z, const Vect
   // (5) with (12): (I + G M)(z_hat_{k+1} - z_hat_k) = kappa (y_k - z_hat_k) - G (u_k^a - u_k),
   // which is (13) when the applied input is the computed one. All vectors live in the
   // workspace, so a repeated step allocates nothing; the state is touched only at the end.
+  // At n = 1e6 a vector pass costs about as much as a filter pass (memory, not arithmetic),
+  // and a fresh 8 MB vector as much again in page faults: the correction S^-1 innovation is
+  // solved into z_hat_next and z_hat_k added in place, so no pass writes a separate output
+  // stream for it and, without an applied input, `correction` is never needed.
   Vector& innovation = ws.innovation;
-  Vector& z_next = ws.z_hat_next;
-  Vector& u_next = ws.u_next;
   innovation = kappa * (z - state.z_hat);
   if (applied) {
     ws.input_delta = *applied - state.u;
     lq_->apply_G(ws.input_delta, ws.correction);  // G (u_k^a - u_k), correction as scratch
     innovation -= ws.correction;
   }
-  lq_->solve_S(innovation, ws.correction);
-  z_next = state.z_hat + ws.correction;
+  Vector& z_next = ws.z_hat_next;
+  Vector& u_next = ws.u_next;
+  lq_->solve_S(innovation, z_next);  // S^-1 innovation = z_hat_{k+1} - z_hat_k
+  z_next += state.z_hat;
   lq_->control(z_next, u_next);
 
   double p_new = state.p;

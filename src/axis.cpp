@@ -51,12 +51,9 @@ AxisUpdate AxisLearner::update(AxisState& state, const Vector& y_measured, const
   require_signal(y_measured, n, "measured signal");
   if (applied) require_signal(*applied, n, "applied input");
 
-  // 1. z = y - r.
-  if (options_.reference) {
-    ws.z = y_measured - *options_.reference;
-  } else {
-    ws.z = y_measured;
-  }
+  // 1. z = y - r; without a reference z is y itself, not a copy (8 MB and a pass at n = 1e6).
+  if (options_.reference) ws.z = y_measured - *options_.reference;
+  const Vector& z = options_.reference ? ws.z : y_measured;
   // 2. The input applied in trial k, passed on only when it is not the one computed.
   const Vector& u_applied = applied ? *applied : state.output;
   AxisUpdate result;
@@ -66,7 +63,7 @@ AxisUpdate AxisLearner::update(AxisState& state, const Vector& y_measured, const
   // the workspace's memory when the sizes match.
   ws.next = state.learning;
   result.report =
-      algorithm_->step(ws.next, ws.z, result.applied_differs ? &u_applied : nullptr, ws.step);
+      algorithm_->step(ws.next, z, result.applied_differs ? &u_applied : nullptr, ws.step);
   // 4. Limits against the applied input.
   ws.output = ws.next.u;
   result.clip = options_.limits.apply(u_applied, ws.output);

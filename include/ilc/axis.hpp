@@ -26,7 +26,7 @@ struct AxisState {
 /// Scratch memory of AxisLearner::update, reused across trials (see StepWorkspace).
 struct AxisWorkspace {
   StepWorkspace step;  ///< the algorithm's workspace
-  Vector z;            ///< z_k = y_k - r
+  Vector z;            ///< z_k = y_k - r (with a reference only; without one z_k is y_k)
   LearningState next;  ///< the candidate state, swapped in on success
   Vector output;       ///< u_{k+1} after the limits, swapped in on success
 };
