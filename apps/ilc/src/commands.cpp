@@ -148,8 +148,10 @@ class PhaseTimer {
   std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();
 };
 
-/// The first sample of v that is not finite, or -1.
+/// The first sample of v that is not finite, or -1. One vectorised pass decides (0 v_t is NaN
+/// exactly when v_t is not finite); only a failing signal is scanned for the sample.
 Eigen::Index first_non_finite(const VectorXd& v) {
+  if (!std::isnan((v.array() * 0.0).sum())) return -1;
   for (Eigen::Index t = 0; t < v.size(); ++t)
     if (!std::isfinite(v[t])) return t;
   return -1;
@@ -233,7 +235,7 @@ struct AxisOutcome {
 /// G^T e_k.
 AxisOutcome learn_axis(const Job& job, const AxisSpec& ax, AxisRecord* previous, VectorXd measured,
                        const VectorXd* applied, const VectorXd& reference,
-                       const std::string& measured_name, bool timing,
+                       const std::string& measured_name, bool timing, bool applied_by_reference,
                        ilc::AxisWorkspace& workspace,
                        std::optional<double> watch_norm_2 = std::nullopt) {
   const auto t0 = std::chrono::steady_clock::now();
@@ -249,8 +251,9 @@ AxisOutcome learn_axis(const Job& job, const AxisSpec& ax, AxisRecord* previous,
   const auto t1 = std::chrono::steady_clock::now();
 
   // The axis's state as the store holds it: the learning state, the output sent (the default
-  // applied input) and the watchdog's memory.
-  ilc::AxisState state = learner.initial_state();
+  // applied input) and the watchdog's memory. Trial 0 starts from the algorithm's initial
+  // state; no initial state is computed to be thrown away (24 MB and a control pass at 10^6).
+  ilc::AxisState state = previous ? ilc::AxisState{} : learner.initial_state();
   if (previous) {
     // Moved, not copied: 24 MB an axis at n = 10^6 that need no fresh pages.
     state.learning = std::move(previous->next);
@@ -323,7 +326,13 @@ AxisOutcome learn_axis(const Job& job, const AxisSpec& ax, AxisRecord* previous,
   r.report = update.report;
   // The committed update swapped the input sent in trial k (the default applied input) into
   // the workspace and u_{k+1} after the limits (update.output) into state.output.
-  r.applied = applied ? *applied : std::move(workspace.output);
+  // Without --applied the store keeps a reference to the output ilc wrote last instead of a
+  // copy (applied_by_reference); that vector then stays in the workspace, whose next axis
+  // reuses its memory, instead of riding along in the record.
+  if (applied)
+    r.applied = *applied;
+  else if (!applied_by_reference)
+    r.applied = std::move(workspace.output);
   r.output = std::move(state.output);
   r.clipped = update.clip.clipped();
   r.growth = update.watchdog.growth_count;
@@ -641,10 +650,13 @@ int run_update(const UpdateOptions& o, std::ostream& out, std::ostream& err) {
     // axis cost as much and would double the peak memory.
     ilc::AxisWorkspace workspace;
     for (std::size_t a = 0; a < axes; ++a)
-      outcomes[a] = learn_axis(job, job.axes[a], last ? &current[a] : nullptr,
-                               std::move(in.measured[a]), o.applied ? &in.applied[a] : nullptr,
-                               opened.references[a], measured_name, timer.on(), workspace,
-                               watch[a]);
+      outcomes[a] =
+          learn_axis(job, job.axes[a], last ? &current[a] : nullptr, std::move(in.measured[a]),
+                     o.applied ? &in.applied[a] : nullptr, opened.references[a], measured_name,
+                     timer.on(), last && !o.applied, workspace, watch[a]);
+    // The workspace (about 56 MB at n = 10^6) is given back before the store writes and the
+    // output: their memory reuses it instead of adding to the peak.
+    workspace = ilc::AxisWorkspace{};
     for (const auto& oc : outcomes) err << oc.timing;
     timer("learning step (all axes)");
 

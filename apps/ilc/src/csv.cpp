@@ -476,7 +476,7 @@ std::unique_ptr<AtomicFileWriter> prepare_signals(const std::filesystem::path& p
   auto file = std::make_unique<AtomicFileWriter>(path);
   switch (format) {
     case SignalFormat::npy:
-      file->write(format_npy(axes, columns, sample_time));
+      stream_npy(axes, columns, sample_time, [&](std::string_view part) { file->write(part); });
       break;
     case SignalFormat::mat:
       file->write(format_mat(axes, columns, sample_time));

@@ -1,9 +1,11 @@
 #include "npy.hpp"
 
+#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <functional>
 #include <limits>
 #include <string>
 
@@ -436,8 +438,9 @@ std::string format_npy(const std::vector<std::string>& axes,
   return format_npy(axes, column_refs(columns), sample_time);
 }
 
-std::string format_npy(const std::vector<std::string>& axes, const ColumnRefs& columns,
-                       std::optional<double> sample_time) {
+void stream_npy(const std::vector<std::string>& axes, const ColumnRefs& columns,
+                std::optional<double> sample_time,
+                const std::function<void(std::string_view)>& sink) {
   const Eigen::Index n = columns.empty() ? 0 : columns.front()->size();
   std::string descr = "[";
   const auto add_field = [&](const std::string& name) {
@@ -460,29 +463,43 @@ std::string format_npy(const std::vector<std::string>& axes, const ColumnRefs& c
   dict.append(total - preamble - dict.size() - 1, ' ');
   dict += '\n';
 
-  const std::size_t fields = axes.size() + (sample_time ? 1 : 0);
-  std::string out;
-  out.reserve(total + static_cast<std::size_t>(n) * fields * 8);
-  out += kMagic;
-  out += static_cast<char>(v1 ? 1 : 2);
-  out += '\0';
+  std::string header;
+  header += kMagic;
+  header += static_cast<char>(v1 ? 1 : 2);
+  header += '\0';
   const std::size_t len = dict.size();
   for (std::size_t i = 0; i < (v1 ? 2u : 4u); ++i)
-    out += static_cast<char>((len >> (8 * i)) & 0xff);
-  out += dict;
-  const std::size_t data_start = out.size();
-  out.resize(data_start + static_cast<std::size_t>(n) * fields * 8);
-  char* p = out.data() + data_start;
-  for (Eigen::Index t = 0; t < n; ++t) {
-    if (sample_time) {
-      store_le(p, static_cast<double>(t) * *sample_time);
-      p += 8;
+    header += static_cast<char>((len >> (8 * i)) & 0xff);
+  header += dict;
+  sink(header);
+
+  // The rows, interleaved block by block into one reused buffer (1 MiB), not into a copy of
+  // the whole file: at n = 1e6 x 3 axes that is 24 MB of fresh memory fewer.
+  const std::size_t fields = axes.size() + (sample_time ? 1 : 0);
+  if (fields == 0) return;
+  const Eigen::Index block = std::max<Eigen::Index>(1, (Eigen::Index{1} << 17) / fields);
+  std::string buffer(static_cast<std::size_t>(std::min(n, block)) * fields * 8, '\0');
+  for (Eigen::Index from = 0; from < n; from += block) {
+    const Eigen::Index to = std::min(n, from + block);
+    char* p = buffer.data();
+    for (Eigen::Index t = from; t < to; ++t) {
+      if (sample_time) {
+        store_le(p, static_cast<double>(t) * *sample_time);
+        p += 8;
+      }
+      for (const Eigen::VectorXd* c : columns) {
+        store_le(p, (*c)[t]);
+        p += 8;
+      }
     }
-    for (const Eigen::VectorXd* c : columns) {
-      store_le(p, (*c)[t]);
-      p += 8;
-    }
+    sink(std::string_view(buffer.data(), static_cast<std::size_t>(p - buffer.data())));
   }
+}
+
+std::string format_npy(const std::vector<std::string>& axes, const ColumnRefs& columns,
+                       std::optional<double> sample_time) {
+  std::string out;
+  stream_npy(axes, columns, sample_time, [&](std::string_view part) { out += part; });
   return out;
 }
 

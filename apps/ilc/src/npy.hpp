@@ -14,6 +14,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <functional>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -48,5 +49,10 @@ std::string format_npy(const std::vector<std::string>& axes,
                        std::optional<double> sample_time = std::nullopt);
 std::string format_npy(const std::vector<std::string>& axes, const ColumnRefs& columns,
                        std::optional<double> sample_time = std::nullopt);
+/// The same bytes given to `sink` in pieces (the header, then blocks of rows from one reused
+/// buffer), for a writer that streams them into a file.
+void stream_npy(const std::vector<std::string>& axes, const ColumnRefs& columns,
+                std::optional<double> sample_time,
+                const std::function<void(std::string_view)>& sink);
 
 }  // namespace ilc::app

@@ -169,9 +169,14 @@ void configure(Database& db, bool read_only) {
     db.exec("PRAGMA synchronous=FULL");
   }
   db.exec("PRAGMA foreign_keys=ON");
-  db.exec("PRAGMA cache_size=-65536");
-  // Large signals are read straight from the mapped file instead of page by page.
-  db.exec("PRAGMA mmap_size=4294967296");
+  if (read_only) {
+    db.exec("PRAGMA cache_size=-65536");
+    // Large signals are read straight from the mapped file instead of page by page.
+    db.exec("PRAGMA mmap_size=4294967296");
+  } else {
+    db.exec("PRAGMA cache_size=-4096");
+    db.exec("PRAGMA mmap_size=0");
+  }
 }
 
 // A hot journal (left by an update killed during its commit) is rolled back by the first opener
@@ -921,12 +926,13 @@ std::int64_t Store::record(long iteration, std::uint64_t measured_hash, bool for
           {"the next p", r.next.p},
           {"the solver residual", r.report.solver_residual}})
       if (v && std::isnan(*v)) refuse(std::string(name) + " is NaN, expected a number");
+    // The applied input is not needed (and may be left empty) when it is kept by reference.
     for (const auto& [name, v] :
          {std::pair<const char*, const Eigen::VectorXd*>{"measured", &r.measured},
-          {"applied", &r.applied},
+          {"applied", r.applied_from == 0 ? &r.applied : nullptr},
           {"u", &r.next.u},
           {"output", &r.output}})
-      if (v->size() != samples_)
+      if (v && v->size() != samples_)
         refuse(std::string(name) + " has " + std::to_string(v->size()) + " samples, expected " +
                std::to_string(samples_));
     if (r.next.z_hat.size() != 0 && r.next.z_hat.size() != samples_)
