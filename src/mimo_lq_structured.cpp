@@ -540,6 +540,90 @@ struct SolvePasses {
   }
 };
 
+/// The same passes, operation for operation, when every row has the same order R (a MIMO ARX
+/// model with one H): the state is an M x R array, so the loops unroll and nothing is indexed
+/// indirectly.
+template <int M, int R>
+struct UniformPasses {
+  static void run(const Realisation& r, const Gains& g, const double* v, double* y,
+                  Eigen::Index n) {
+    constexpr std::size_t kb = std::size_t{M} * R * M, sb = std::size_t{M} * M;
+    double a[M * R];
+    for (int k = 0; k < M * R; ++k) a[k] = r.a[sz(k)];
+    const Eigen::Index T = std::min(g.stored(), n);
+    double x[M][R + 1] = {};  // x[i][R] = 0
+    const auto forward = [&](Eigen::Index t, const double* K, const double* Sinv) {
+      double x0[M], eps[M];
+      for (int i = 0; i < M; ++i) {
+        x0[i] = x[i][0];
+        eps[i] = v[sz(i) * sz(n) + sz(t)] - x0[i];
+      }
+      for (int i = 0; i < M; ++i) {
+        double s = 0.0;
+        for (int l = 0; l < M; ++l) s += Sinv[i * M + l] * eps[l];
+        y[sz(i) * sz(n) + sz(t)] = s;
+      }
+      for (int i = 0; i < M; ++i)
+        for (int k = 0; k < R; ++k) {
+          double s = x[i][k + 1] - a[i * R + k] * x0[i];
+          const double* Kk = K + (i * R + k) * M;
+          for (int l = 0; l < M; ++l) s += Kk[l] * eps[l];
+          x[i][k] = s;
+        }
+    };
+    for (Eigen::Index t = 0; t < T; ++t) forward(t, &g.K[sz(t) * kb], &g.Sinv[sz(t) * sb]);
+    {
+      double K[kb], Sinv[sb];
+      std::copy(g.K_inf.begin(), g.K_inf.end(), K);
+      std::copy(g.Sinv_inf.begin(), g.Sinv_inf.end(), Sinv);
+      for (Eigen::Index t = T; t < n; ++t) forward(t, K, Sinv);
+    }
+
+    double lam[M][R] = {};
+    const auto backward = [&](Eigen::Index t, const double* K) {
+      double yt[M], acc[M];
+      for (int i = 0; i < M; ++i) {
+        yt[i] = y[sz(i) * sz(n) + sz(t)];
+        acc[i] = 0.0;
+      }
+      for (int i = 0; i < M; ++i)
+        for (int k = 0; k < R; ++k) {
+          const double* Kk = K + (i * R + k) * M;
+          const double lk = lam[i][k];
+          for (int l = 0; l < M; ++l) yt[l] += Kk[l] * lk;
+          acc[i] -= a[i * R + k] * lk;
+        }
+      for (int i = 0; i < M; ++i) {
+        for (int k = R - 1; k > 0; --k) lam[i][k] = lam[i][k - 1];
+        lam[i][0] = acc[i] - yt[i];
+        y[sz(i) * sz(n) + sz(t)] = yt[i];
+      }
+    };
+    {
+      double K[kb];
+      std::copy(g.K_inf.begin(), g.K_inf.end(), K);
+      for (Eigen::Index t = n - 1; t >= T; --t) backward(t, K);
+    }
+    for (Eigen::Index t = T - 1; t >= 0; --t) backward(t, &g.K[sz(t) * kb]);
+  }
+};
+
+/// UniformPasses for M = 2, 3 and R = 1 .. 8 when the rows' orders agree, else SolvePasses.
+template <int M, int R = 1>
+void uniform_or_general(const Realisation& r, const Gains& g, const double* v, double* y,
+                        Eigen::Index n) {
+  if constexpr (R > 8) {
+    SolvePasses<M>::run(r, g, v, y, n);
+  } else {
+    if (r.nx == M * R &&
+        std::all_of(r.order.begin(), r.order.end(), [](int o) { return o == R; })) {
+      UniformPasses<M, R>::run(r, g, v, y, n);
+    } else {
+      uniform_or_general<M, R + 1>(r, g, v, y, n);
+    }
+  }
+}
+
 // ---------------------------------------------------------------------------------------------
 
 /// Scratch n-vectors of the calling thread: the operator stays immutable and shareable between
@@ -645,10 +729,10 @@ class StructuredMimoLq final : public MimoLqOperator {
         SolvePasses<1>::run(realisation_, gains_, v.data(), y.data(), n_);
         break;
       case 2:
-        SolvePasses<2>::run(realisation_, gains_, v.data(), y.data(), n_);
+        uniform_or_general<2>(realisation_, gains_, v.data(), y.data(), n_);
         break;
       case 3:
-        SolvePasses<3>::run(realisation_, gains_, v.data(), y.data(), n_);
+        uniform_or_general<3>(realisation_, gains_, v.data(), y.data(), n_);
         break;
       case 4:
         SolvePasses<4>::run(realisation_, gains_, v.data(), y.data(), n_);

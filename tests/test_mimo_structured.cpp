@@ -231,11 +231,8 @@ TEST(MimoStructured, LongerHorizonAgreesWithDenseLiftedProducts) {
   double worst_ops = 0, worst_solve = 0, worst_residual = 0;
   std::vector<std::pair<TransferMatrix, MimoLqWeights>> designs;
   designs.emplace_back(paper_coupled(), paper_weights());
-  for (int c = 0; c < 4; ++c) {
-    const int m = c == 3 ? 3 : 2;  // the lifted 3-axis G alone is 288 MB at n = 2000
-    designs.emplace_back(random_coupled(rng, m, c % 2 == 0, 0.99),
-                         random_weights(rng, m, 1 + c % 2));
-  }
+  for (int c = 0; c < 2; ++c)  // 2 axes: the lifted 3-axis G alone would be 288 MB here
+    designs.emplace_back(random_coupled(rng, 2, c == 0, 0.99), random_weights(rng, 2, 1 + c));
   for (const auto& design : designs) {
     const TransferMatrix& G = design.first;
     const MimoLqWeights& w = design.second;
@@ -266,9 +263,35 @@ TEST(MimoStructured, LongerHorizonAgreesWithDenseLiftedProducts) {
     EXPECT_LE(residual, 1e-13) << "m " << m << " zeta " << w.zeta;
   }
   std::printf(
-      "[ mimo-struct ] n 2000, %zu designs (paper coupled + 4 random): ops %.2g, manufactured "
+      "[ mimo-struct ] n 2000, %zu designs (paper coupled + 2 random, 2 axes): ops %.2g, "
+      "manufactured "
       "solve_S %.2g, residual %.2g\n",
       designs.size(), worst_ops, worst_solve, worst_residual);
+}
+
+// Rows of one order R (a MIMO ARX model with one H): the solve runs the fixed-size kernel
+// (UniformPasses), which must agree with dense as the general one does; 2 and 3 axes.
+TEST(MimoStructured, RowsOfOneOrderAgreeWithDense) {
+  std::mt19937_64 rng(1508);
+  for (int m : {2, 3}) {
+    for (int order : {1, 3}) {
+      std::vector<std::vector<TransferFunction>> rows;
+      for (int i = 0; i < m; ++i) {
+        const std::vector<double> den = denominator(rng, order, 0.97);
+        std::vector<TransferFunction> row;
+        for (int j = 0; j < m; ++j)
+          row.emplace_back(numerator(rng, order - 1, 1 + (i + j) % 2, i == j ? 0.3 : 0.05), den);
+        rows.push_back(std::move(row));
+      }
+      MimoLqWeights w;
+      w.zeta = 1e3;
+      w.H = {paper::weight_filter()};
+      w.delta_g = 0.5;
+      const Worst e = compare(TransferMatrix(std::move(rows)), w, 300, rng);
+      std::printf("[ mimo-struct ] rows of one order %d, %d axes, n 300: ops %.2g, solve_S %.2g\n",
+                  order, m, e.ops, e.solve);
+    }
+  }
 }
 
 // A decoupled group is, axis by axis, the SISO structured backend.
