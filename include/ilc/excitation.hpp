@@ -31,4 +31,33 @@ struct ExcitationOptions {
 /// reproducible signals. A multisine is periodic in n: its DFT is zero outside the band.
 Vector excitation(const ExcitationOptions& options, int channel = 0);
 
+/// The excitation of a group of m axes at once, n x m (column j: input j), with channels that
+/// are uncorrelated by construction, so that the regression of each output on all inputs
+/// (identify_mimo_arx) is well conditioned. Independent channels (excitation(options, j)) are
+/// not: their cross-correlation is of the order 1 / sqrt(clocks) and, for multisines over the
+/// same bins, up to ~ 0.5 at some lag. The normalised circular cross-correlation over a period
+/// of P samples is r_ab(tau) = sum_t u_a(t) u_b((t + tau) mod P) / (P A_a A_b), A the peaks.
+///   multisine: channel j takes the DFT bins k = 1 .. floor(band n / 2) with (k - 1) mod m = j
+///              (random phases, peak A): disjoint spectra, r_ab(tau) = 0 for every lag tau over
+///              the period P = n (to rounding). Needs at least m bins in the band.
+///   prbs:      one maximum-length sequence of degree d (period L = 2^d - 1 clocks, the largest
+///              with L h <= n, h = ceil(1/band) samples a clock), channel j shifted circularly by
+///              j S clocks, S = floor(L / m), and repeated to fill n: over one period P = L h,
+///              |r_ab(tau)| = 1 / L exactly for |tau| <= (S - 1) h, and every sample is +-A.
+///              Needs L >= m.
+///   steps:     the same random hold lengths for every channel; the levels of the segments are
+///              made orthogonal to each other and to the constant (Gram-Schmidt weighted by the
+///              segment lengths) and scaled to peak A: over the record (P = n), r_ab(0) = 0 and
+///              each channel has zero mean (to rounding); r_ab(tau != 0) is not bounded.
+///              Needs at least m + 1 segments.
+/// Every sample lies in [-A, A]; with m = 1 a multisine equals excitation(options, 0).
+/// @throws InvalidArgument for invalid options, channels < 1, or too few bins, clocks or
+///         segments for m channels (naming the number and what m needs).
+Matrix excitation_group(const ExcitationOptions& options, int channels);
+
+/// P, the samples over which excitation_group's bound holds: L h for prbs, n otherwise. A record
+/// of whole periods (samples = a multiple of P for prbs) has the bound over the record.
+/// @throws InvalidArgument as excitation_group.
+Eigen::Index excitation_group_period(const ExcitationOptions& options, int channels);
+
 }  // namespace ilc
