@@ -34,8 +34,9 @@ Vector excitation(const ExcitationOptions& options, int channel = 0);
 /// The excitation of a group of m axes at once, n x m (column j: input j), with channels that
 /// are uncorrelated by construction, so that the regression of each output on all inputs
 /// (identify_mimo_arx) is well conditioned. Independent channels (excitation(options, j)) are
-/// not: their cross-correlation is of the order 1 / sqrt(clocks) and, for multisines over the
-/// same bins, up to ~ 0.5 at some lag. The normalised circular cross-correlation over a period
+/// uncorrelated only on average: over a record their cross-correlation is of the order
+/// 1 / sqrt(clocks) (measured in docs/mimo-identification.md, e.g. 0.07 at lag 0 and 0.31 at the
+/// worst lag for a prbs of 200 clocks). The normalised circular cross-correlation over a period
 /// of P samples is r_ab(tau) = sum_t u_a(t) u_b((t + tau) mod P) / (P A_a A_b), A the peaks.
 ///   multisine: channel j takes the DFT bins k = 1 .. floor(band n / 2) with (k - 1) mod m = j
 ///              (random phases, peak A): disjoint spectra, r_ab(tau) = 0 for every lag tau over
