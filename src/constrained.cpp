@@ -171,13 +171,12 @@ void BoxConstrainedLq::precondition(const std::vector<Eigen::Index>& set, const 
     return;
   }
   const auto m = static_cast<Eigen::Index>(set.size());
-  constexpr Eigen::Index kChunk = 10000;
   for (Eigen::Index a = 0; a < m;) {
     Eigen::Index b = a + 1;
-    // Runs of at most kChunk samples: (H_l H_l^T)^-1 is a recursion with the zeros of H as
-    // poles (the Butterworth's double zero at -1: growth like l^2), accurate for short runs.
-    while (b < m && b - a < kChunk &&
-           set[static_cast<std::size_t>(b)] == set[static_cast<std::size_t>(b - 1)] + 1)
+    // Whole runs: (H_l H_l^T)^-1 is a recursion with the zeros of H as poles (the Butterworth's
+    // double zero at -1: growth like l^2), but cutting the runs into chunks leaves the modes
+    // across the cuts unpreconditioned, which costs more (docs/algorithms.md).
+    while (b < m && set[static_cast<std::size_t>(b)] == set[static_cast<std::size_t>(b - 1)] + 1)
       ++b;
     const Vector chunk = x.segment(a, b - a);
     Vector y = pre_zeta_ * pre_G_->filter_adjoint(pre_G_->filter(chunk));
@@ -366,6 +365,8 @@ double BoxConstrainedLq::active_set_polish(const Vector& u0, const Vector& lo, c
       p = zr;
       double rz = r.dot(zr), checkpoint = r.lpNorm<Eigen::Infinity>();
       int stalled = 0;
+      Vector best_x = x;
+      double best_r = r.lpNorm<Eigen::Infinity>();
       // Stop well inside the tolerance: the residual in u of the result is that of CG on A.
       const double target = 0.1 * tol * size;
       for (int k = 0; k < 4 * static_cast<int>(std::min<Eigen::Index>(m, 5000)) + 50 &&
@@ -384,6 +385,11 @@ double BoxConstrainedLq::active_set_polish(const Vector& u0, const Vector& lo, c
           ++iterations;
           r = rhs - Ap;
           const double now = r.lpNorm<Eigen::Infinity>();
+          if (now < best_r) {
+            best_r = now;
+            best_x = x;
+          }
+          if (now <= target) break;
           // Stop at the round-off floor: no halving of the true residual in 500 iterations.
           if (now < 0.5 * checkpoint) {
             checkpoint = now;
@@ -398,6 +404,10 @@ double BoxConstrainedLq::active_set_polish(const Vector& u0, const Vector& lo, c
         p = zr + (rz_next / rz) * p;
         rz = rz_next;
       }
+      // The recursion drifts from the true residual: keep the best checked iterate.
+      apply_Q_inv_on(set, x, Ap, full, q, s1, s2);
+      ++iterations;
+      if ((rhs - Ap).lpNorm<Eigen::Infinity>() > best_r) x = best_x;
     }
     nu.setZero();
     for (Eigen::Index i = 0; i < m; ++i) nu[set[static_cast<std::size_t>(i)]] = x[i];

@@ -405,6 +405,41 @@ TEST(ConstrainedKalman, PaperWeightsReachTheToleranceAndTheDenseKktConditionsHol
   }
 }
 
+// Long active runs: the paper's design with one period of a sine over n = 5e4 samples and the
+// bound at half the unconstrained peak, so that each active run is about 1.7e4 samples long.
+// Before, the preconditioner cut the runs into chunks of 1e4 samples and the solver stopped at
+// its iteration limit with residual 2e-5 here. The KKT conditions are checked without the
+// solver's operators (S^-1, M, Woodbury): with D = W_u^-1 = H H^T, stationarity
+// W_u u + zeta G^T (d + G u) + nu = 0 is u + D (zeta G^T (d + G u) + nu) = 0, evaluated with the
+// filters alone; the multipliers' signs and the box exactly.
+TEST(ConstrainedKalman, PaperDesignWithLongActiveRunsReachesTheTolerance) {
+  const Eigen::Index n = 50000;
+  const TransferFunction g = paper::motor_model(1), H = paper::weight_filter();
+  const LqWeights w = paper::lq_weights();
+  Vector d(n);
+  for (Eigen::Index t = 0; t < n; ++t)
+    d[t] = std::sin(2.0 * std::numbers::pi * static_cast<double>(t) / static_cast<double>(n));
+  const BoxConstrainedLq qp = BoxConstrainedLq::from_weights(g, w, n, Backend::structured, {});
+  Vector u, nu;
+  qp.solve(d, Vector::Constant(n, -kInf), Vector::Constant(n, kInf), u);
+  const double bound = 0.5 * u.lpNorm<Eigen::Infinity>();
+  const Vector lo = Vector::Constant(n, -bound), hi = Vector::Constant(n, bound);
+  const QpSummary s = qp.solve(d, lo, hi, u, nullptr, &nu);
+  EXPECT_TRUE(s.converged) << "residual " << s.residual << " after " << s.iterations;
+  EXPECT_LE(s.residual, 1e-9);
+  EXPECT_LT(s.iterations, 1000);
+  EXPECT_GT(s.active, n / 2);
+  Vector proj = Vector::Zero(n);
+  for (Eigen::Index t = 0; t < n; ++t) {
+    ASSERT_TRUE(lo[t] <= u[t] && u[t] <= hi[t]) << "sample " << t;
+    if (u[t] == hi[t]) proj[t] = std::max(nu[t], 0.0);
+    if (u[t] == lo[t]) proj[t] = std::min(nu[t], 0.0);
+  }
+  const Vector grad = w.zeta * g.filter_adjoint(d + g.filter(u)) + proj;
+  const Vector stationarity = u + H.filter(H.filter_adjoint(grad));
+  EXPECT_LE(stationarity.lpNorm<Eigen::Infinity>(), 1e-8 * u.lpNorm<Eigen::Infinity>());
+}
+
 // Dense and structured backends give the same constrained optimum on random models of orders
 // 1-4, lightly damped (pole radius up to 0.99), with delays 0-2, for both designs.
 TEST(Constrained, DenseAndStructuredAgreeOnRandomLightlyDampedDelayedModels) {

@@ -71,8 +71,8 @@ struct QpSummary {
 ///  2. primal-dual active set steps (semismooth Newton, Hintermueller, Ito & Kunisch 2002):
 ///     nu = 0 off the active set A = {u + L nu outside [lo, hi]} and (Q^-1)_AA nu_A =
 ///     (u_0 - bound)_A by preconditioned conjugate gradients, the preconditioner on each run of
-///     active samples the run's own Q ((H H^T)^-1 + zeta G^T G as filters, on runs of at most
-///     10^4 samples; none for explicit matrices); repeated until r <= tolerance, back to 1
+///     active samples the run's own Q ((H H^T)^-1 + zeta G^T G as filters, on whole runs;
+///     none for explicit matrices); repeated until r <= tolerance, back to 1
 ///     with a lower hand-over when a step does not reach it.
 /// Every iteration of either is one product with Q^-1 (QpSummary::iterations counts them). It
 /// returns u = clamp(u(nu), lo, hi), which satisfies the bounds exactly in double, with u[t] set
