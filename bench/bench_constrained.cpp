@@ -28,24 +28,25 @@ ilc::Vector disturbance(Eigen::Index n) {
   return d;
 }
 
-std::unique_ptr<ilc::LearningAlgorithm> make(Design design, Eigen::Index n,
-                                             ilc::InputConstraints c) {
+std::unique_ptr<ilc::LearningAlgorithm> make(Design design, Eigen::Index n, ilc::InputConstraints c,
+                                             ilc::QpOptions o = {}) {
   const ilc::TransferFunction G = ilc::paper::motor_model(1);
   if (design == Design::norm_optimal)
     return std::make_unique<ilc::ConstrainedNormOptimalIlc>(G, n, ilc::NormOptimalWeights{}, c,
-                                                            ilc::Backend::structured);
+                                                            ilc::Backend::structured, o);
   return std::make_unique<ilc::ConstrainedKalmanIlc>(
-      G, ilc::paper::lq_weights(), n, ilc::paper::kalman_options(), c, ilc::Backend::structured);
+      G, ilc::paper::lq_weights(), n, ilc::paper::kalman_options(), c, ilc::Backend::structured, o);
 }
 
 /// The step from trial 0 with |u| bounded by `fraction` of the unconstrained optimum's peak.
-void run(benchmark::State& state, Design design, Eigen::Index n, double fraction) {
+void run(benchmark::State& state, Design design, Eigen::Index n, double fraction,
+         ilc::QpOptions options = {}) {
   const ilc::Vector z = disturbance(n);
   const auto unconstrained = make(design, n, {});
   ilc::LearningState probe = unconstrained->initial_state();
   unconstrained->step(probe, z);
   const double bound = fraction * probe.u.lpNorm<Eigen::Infinity>();
-  const auto alg = make(design, n, {.u_min = -bound, .u_max = bound});
+  const auto alg = make(design, n, {.u_min = -bound, .u_max = bound}, options);
   const ilc::LearningState s0 = alg->initial_state();
   ilc::StepWorkspace ws;
   ilc::TrialReport report;
@@ -65,6 +66,12 @@ void BM_ConstrainedVsN(benchmark::State& state) {
   run(state, design, state.range(0), 0.7);
 }
 
+/// The paper's LQ design at 10^6 within the tool's default budget (300 products with Q^-1 there,
+/// docs/job-file.md): what the update writes when the QP is not solved to 1e-9.
+void BM_ConstrainedLqAtTheToolsBudget(benchmark::State& state) {
+  run(state, Design::lq, state.range(0), 0.7, {.max_iterations = 300});
+}
+
 template <Design design, long n>
 void BM_ConstrainedVsActive(benchmark::State& state) {
   run(state, design, n, static_cast<double>(state.range(0)) / 100.0);
@@ -75,8 +82,9 @@ void sizes(benchmark::internal::Benchmark* b) {
 }
 
 void lq_sizes(benchmark::internal::Benchmark* b) {
-  // 10^6: the active-set step fails there (see docs/algorithms.md), and FISTA alone needs the
-  // whole iteration limit, about an hour.
+  // 10^6: the active runs are ~5e4 samples long and the active-set step does not reach the
+  // tolerance there (docs/algorithms.md, "Open"); FISTA alone would need the whole iteration
+  // limit, about an hour. BM_ConstrainedLqAtTheToolsBudget runs it within a budget.
   for (long n : {1000L, 10000L, 100000L}) b->Arg(n);
 }
 
@@ -92,6 +100,7 @@ BENCHMARK(BM_ConstrainedVsN<Design::lq>)
     ->Name("BM_ConstrainedLq")
     ->Apply(lq_sizes)
     ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ConstrainedLqAtTheToolsBudget)->Arg(1000000)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ConstrainedVsActive<Design::norm_optimal, 100000>)
     ->Name("BM_ConstrainedNormOptimalVsBoundPercent")
     ->Apply(fractions)
