@@ -85,7 +85,7 @@ const std::vector<AlgorithmKind> all_algorithms = {
 const std::vector<std::string> model_keys = {"num", "den"};
 const std::vector<std::string> filter_keys = {"order", "cutoff"};
 const std::vector<std::string> l_filter_keys = {"gain", "shift"};
-const std::vector<std::string> constraint_keys = {"u_min", "u_max", "du_max"};
+const std::vector<std::string> constraint_keys = {"u_min", "u_max", "du_max", "max_iterations"};
 
 std::size_t edit_distance(const std::string& a, const std::string& b) {
   std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
@@ -641,7 +641,8 @@ void parse_constraints(const Reader& r, const YAML::Node& ax, const std::string&
   const YAML::Node c = ax["constraints"];
   r.require_map(c, ck, "{u_min: -1, u_max: 1, du_max: 0.2}");
   r.check_keys(c, ck, constraint_keys, constraint_keys, "");
-  if (c.size() == 0) r.fail(c, ck, "no bound given, expected at least one of u_min, u_max, du_max");
+  if (!c["u_min"] && !c["u_max"] && !c["du_max"])
+    r.fail(c, ck, "no bound given, expected at least one of u_min, u_max, du_max");
   ilc::InputConstraints box;
   auto bound = [&](const char* key, std::optional<double> ilc::InputConstraints::*member) {
     if (!c[key]) return;
@@ -676,7 +677,26 @@ void parse_constraints(const Reader& r, const YAML::Node& ax, const std::string&
     r.fail(c, ck,
            "given with weight_filter, expected one of the two: the constrained norm-optimal "
            "design has W_u = I (adaptive, fixed_gain and kalman take both)");
+  if (c["max_iterations"]) {
+    const long long m = r.integer(c["max_iterations"], ck + ".max_iterations");
+    if (m < 1 || m > 100000000)
+      r.fail(c["max_iterations"], ck + ".max_iterations",
+             "value " + c["max_iterations"].Scalar() +
+                 " is out of range, expected an integer from 1 to 100000000 (products with Q^-1)");
+    a.qp_max_iterations = static_cast<long>(m);
+  }
   a.constraints = box;
+}
+
+/// The QP options of a constrained axis of n samples: `constraints.max_iterations`, or by
+/// default 3e8 / n products with Q^-1, at least 300 and at most 50 000.
+ilc::QpOptions qp_options(const AxisSpec& a, Eigen::Index n) {
+  ilc::QpOptions o;
+  // The default budget: 3e8 sample-products (about 300 products at n = 10^6, 10-25 s of CPU
+  // there), at least 300 and at most the library's 50 000 (docs/job-file.md).
+  o.max_iterations = a.qp_max_iterations.value_or(
+      std::clamp<long>(300000000L / static_cast<long>(std::max<Eigen::Index>(n, 1)), 300L, 50000L));
+  return o;
 }
 
 AxisSpec parse_axis(const Reader& r, const YAML::Node& ax, std::size_t i, const Job& job,
@@ -858,8 +878,8 @@ std::unique_ptr<ilc::LearningAlgorithm> make_family(const AxisSpec& a, Eigen::In
     case AlgorithmKind::norm_optimal: {
       if (a.constraints) {
         const ilc::NormOptimalWeights w{a.error_weight, a.input_weight, a.change_weight};
-        return std::make_unique<ilc::ConstrainedNormOptimalIlc>(ilc::TransferFunction(a.num, a.den),
-                                                                n, w, *a.constraints, a.backend);
+        return std::make_unique<ilc::ConstrainedNormOptimalIlc>(
+            ilc::TransferFunction(a.num, a.den), n, w, *a.constraints, a.backend, qp_options(a, n));
       }
       ilc::NormOptimalOptions o;
       o.error_weight = a.error_weight;
@@ -926,7 +946,8 @@ std::unique_ptr<ilc::LearningAlgorithm> make_algorithm(const Job& job, const Axi
     o.kappa = a.kappa;
     o.validate();
     if (a.constraints)
-      return std::make_unique<ilc::ConstrainedKalmanIlc>(G, w, n, o, *a.constraints, a.backend);
+      return std::make_unique<ilc::ConstrainedKalmanIlc>(G, w, n, o, *a.constraints, a.backend,
+                                                         qp_options(a, n));
     return std::make_unique<ilc::KalmanIlc>(ilc::make_lq(G, w, n, a.backend), o);
   } catch (const ilc::InvalidArgument& e) {
     throw InputError(job.source + ":" + std::to_string(a.line) + ": " + a.label + ": " + e.what());

@@ -70,6 +70,9 @@ struct AxisSpec {
   /// `constraints: {u_min, u_max, du_max}` (norm_optimal, Kalman family): u_{k+1} is the
   /// constrained optimum. Apart from the safety clamp u_max / du_max below.
   std::optional<ilc::InputConstraints> constraints;
+  /// `constraints.max_iterations`: the QP's budget of products with Q^-1 (none: qp_options'
+  /// default, scaled with n).
+  std::optional<long> qp_max_iterations;
   ilc::Backend backend = ilc::Backend::automatic;
   std::optional<double> u_max;
   std::optional<double> du_max;

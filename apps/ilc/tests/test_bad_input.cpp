@@ -134,6 +134,20 @@ const std::vector<Case>& cases() {
        job_with("    r_n: 5.0e-5", "    r_n: 5.0e-5\n    constraints: {}"),
        "job.yaml:10: axes[0].constraints: no bound given, expected at least one of u_min, u_max, "
        "du_max"},
+      {"ConstraintMaxIterationsZero", "init",
+       job_with("    r_n: 5.0e-5",
+                "    r_n: 5.0e-5\n    constraints: {u_max: 1, max_iterations: 0}"),
+       "job.yaml:10: axes[0].constraints.max_iterations: value 0 is out of range, expected an "
+       "integer from 1 to 100000000 (products with Q^-1)"},
+      {"ConstraintMaxIterationsNotAnInteger", "init",
+       job_with("    r_n: 5.0e-5",
+                "    r_n: 5.0e-5\n    constraints: {u_max: 1, max_iterations: 2.5}"),
+       "job.yaml:10: axes[0].constraints.max_iterations: '2.5' is not an integer, expected an "
+       "integer"},
+      {"ConstraintsOnlyABudget", "init",
+       job_with("    r_n: 5.0e-5", "    r_n: 5.0e-5\n    constraints: {max_iterations: 10}"),
+       "job.yaml:10: axes[0].constraints: no bound given, expected at least one of u_min, u_max, "
+       "du_max"},
       {"ConstraintUnknownKey", "init",
        job_with("    r_n: 5.0e-5", "    r_n: 5.0e-5\n    constraints: {umax: 1}"),
        "job.yaml:10: axes[0].constraints.umax: unknown key 'umax' (did you mean 'u_max'?)"},

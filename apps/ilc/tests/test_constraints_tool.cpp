@@ -178,5 +178,64 @@ TEST(ConstraintsTool, TheWrittenInputIsTheLibrarysConstrainedOptimumWithTheSolve
       << res.out;
 }
 
+// constraints.max_iterations bounds the QP: the paper's LQ design (zeta 1e3, the Butterworth
+// weight filter) needs more than 40 products here, so with the budget 40 the update stops early
+// and writes what the library writes with QpOptions{.max_iterations = 40}: a feasible input, with
+// the iterations and the residual above 1e-9 in history.
+TEST(ConstraintsTool, TheBudgetStopsTheSolverAndTheFeasibleInputIsWritten) {
+  constexpr int m = 200;
+  ScratchDir dir;
+  write_text(dir / "job.yaml", R"(samples: 200
+axes:
+  - name: a
+    algorithm: adaptive
+    model: {num: [0, 0.1], den: [1, -0.9]}
+    reference: r.csv
+    zeta: 1000
+    weight_filter: {order: 2, cutoff: 0.2}
+    constraints: {u_min: -0.5, u_max: 0.5, max_iterations: 40}
+)");
+  Eigen::VectorXd r(m);
+  for (int t = 0; t < m; ++t) r[t] = std::sin(2.0 * 3.141592653589793 * t / m);
+  write_text(dir / "r.csv", csv({"a"}, {r}));
+  auto res = run_ilc({"init", "job.yaml", "--store", "s.db", "--out", "u0.csv"}, dir.path());
+  ASSERT_EQ(res.status, 0) << res.err;
+  const TransferFunction G({0.0, 0.1}, {1.0, -0.9});
+  write_text(dir / "y.csv", csv({"a"}, {Eigen::VectorXd::Zero(m)}));
+  res = run_ilc({"update", "--store", "s.db", "--measured", "y.csv", "--out", "u.csv"}, dir.path());
+  ASSERT_EQ(res.status, 0) << res.err;
+  const auto next = read_csv(dir / "u.csv", {"a"}, m);
+
+  LqWeights w;
+  w.zeta = 1000;
+  w.H = butterworth(2, 0.2);
+  const InputConstraints c{-0.5, 0.5, std::nullopt};
+  const ConstrainedKalmanIlc lib(G, w, m, KalmanOptions{}, c, Backend::automatic,
+                                 {.max_iterations = 40});
+  LearningState s = lib.initial_state();
+  const TrialReport rep = lib.step(s, Eigen::VectorXd(-r));
+  EXPECT_TRUE(bit_equal(next[0], s.u));
+  EXPECT_GE(*rep.solver_iterations, 40);
+  EXPECT_GT(*rep.solver_residual, 1e-9);
+  EXPECT_LE(next[0].maxCoeff(), 0.5);
+  EXPECT_GE(next[0].minCoeff(), -0.5);
+  // The same problem without the budget needs more: the test would not show the budget otherwise.
+  const ConstrainedKalmanIlc unbounded(G, w, m, KalmanOptions{}, c);
+  LearningState t = unbounded.initial_state();
+  EXPECT_GT(*unbounded.step(t, Eigen::VectorXd(-r)).solver_iterations, 40);
+
+  res = run_ilc({"history", "--store", "s.db", "--json"}, dir.path());
+  ASSERT_EQ(res.status, 0) << res.err;
+  std::istringstream lines(res.out);
+  int seen = 0;
+  for (std::string line; std::getline(lines, line);) {
+    if (line.find("\"solver_iterations\"") == std::string::npos) continue;
+    EXPECT_EQ(json_field(line, "solver_iterations"), static_cast<double>(*rep.solver_iterations));
+    EXPECT_EQ(json_field(line, "kkt_residual"), *rep.solver_residual);
+    ++seen;
+  }
+  EXPECT_EQ(seen, 1) << res.out;
+}
+
 }  // namespace
 }  // namespace ilc::test
