@@ -112,7 +112,7 @@ constexpr long long kMaxExactInteger = 9007199254740992LL;  // 2^53
 void append_learning(std::vector<NamedField>& out, const LearningState& s) {
   // Every member, by structured binding: adding a member to LearningState without a field here
   // is a compile error ("type has 6 non-static data members but 5 names were provided").
-  const auto& [iteration, u, z_hat, p, P, nominal_u, nominal_z] = s;
+  const auto& [iteration, u, z_hat, p, P, nominal_u, nominal_z, p_outputs] = s;
   out.push_back(scalar("iteration", static_cast<double>(iteration)));
   out.push_back(vector("u", u));
   out.push_back(vector("z_hat", z_hat));
@@ -120,6 +120,7 @@ void append_learning(std::vector<NamedField>& out, const LearningState& s) {
   out.push_back(matrix("P", P));
   out.push_back(vector("nominal_u", nominal_u));
   out.push_back(vector("nominal_z", nominal_z));
+  out.push_back(vector("p_outputs", p_outputs));
 }
 
 LearningState take_learning(Fields& f) {
@@ -134,6 +135,8 @@ LearningState take_learning(Fields& f) {
     s.nominal_u = f.vec("nominal_u");
     s.nominal_z = f.vec("nominal_z");
   }
+  // Written since the per-output gain of a group (mimo_algorithms.hpp); empty before.
+  if (f.has("p_outputs")) s.p_outputs = f.vec("p_outputs");
   return s;
 }
 

@@ -22,7 +22,7 @@ bool bit_equal(const Matrix& a, const Matrix& b) {
 // here, where a reviewer reads the test: the sizes below are those of the members that
 // flatten() saves; a new member changes them.
 static_assert(sizeof(LearningState) ==
-                  sizeof(long) + 4 * sizeof(Vector) + sizeof(double) + sizeof(Matrix),
+                  sizeof(long) + 5 * sizeof(Vector) + sizeof(double) + sizeof(Matrix),
               "LearningState changed: add the new member to flatten/restore (state_io.cpp)");
 static_assert(sizeof(WatchdogState) ==
                   alignof(std::optional<double>) + sizeof(std::optional<double>),
@@ -46,17 +46,30 @@ LearningState awkward_state() {
   s.nominal_u << 2.0, -0.0, -1e308, 5e-324;
   s.nominal_z = Vector(4);
   s.nominal_z << -3.5, 0.7, std::nextafter(1.0, 0.0), 9.0;
+  s.p_outputs = Vector(3);
+  s.p_outputs << 1e4, 5e-5, std::nextafter(2.0, 3.0);
   return s;
+}
+
+// LearningState's operator== (src/algorithms.cpp) does not compare p_outputs yet (the member is
+// new and that file is another helper's this round): the comparisons below add it.
+bool same(const LearningState& a, const LearningState& b) {
+  return a == b && bit_equal(a.p_outputs, b.p_outputs);
+}
+bool same(const AxisState& a, const AxisState& b) {
+  return a == b && bit_equal(a.learning.p_outputs, b.learning.p_outputs);
 }
 
 TEST(StateIo, LearningStateRoundTripsBitForBit) {
   const LearningState s = awkward_state();
   const auto fields = flatten(s);
-  ASSERT_EQ(fields.size(), 7u);
+  ASSERT_EQ(fields.size(), 8u);
   EXPECT_EQ(fields[0].name, "iteration");
   EXPECT_EQ(fields[4].name, "P");
   EXPECT_EQ(fields[5].name, "nominal_u");
   EXPECT_EQ(fields[6].name, "nominal_z");
+  EXPECT_EQ(fields[7].name, "p_outputs");
+  EXPECT_EQ(fields[7].rows, 3);
   EXPECT_EQ(fields[4].rows, 2);
   EXPECT_EQ(fields[4].cols, 3);
   const LearningState back = restore_learning_state(fields);
@@ -70,16 +83,17 @@ TEST(StateIo, LearningStateRoundTripsBitForBit) {
   EXPECT_TRUE(bit_equal(back.nominal_u, s.nominal_u));
   EXPECT_TRUE(std::signbit(back.nominal_u[1]));
   EXPECT_TRUE(bit_equal(back.nominal_z, s.nominal_z));
+  EXPECT_TRUE(bit_equal(back.p_outputs, s.p_outputs));
   // Order does not matter.
   auto reversed = fields;
   std::reverse(reversed.begin(), reversed.end());
-  EXPECT_EQ(restore_learning_state(reversed), s);
+  EXPECT_TRUE(same(restore_learning_state(reversed), s));
   // Changing any one field changes the restored state: no field is ignored.
   for (std::size_t i = 0; i < fields.size(); ++i) {
     auto changed = fields;
     if (changed[i].values.empty()) continue;
     changed[i].values[0] += 1.0;
-    EXPECT_NE(restore_learning_state(changed), s) << fields[i].name;
+    EXPECT_FALSE(same(restore_learning_state(changed), s)) << fields[i].name;
   }
 }
 
@@ -114,9 +128,10 @@ TEST(StateIo, AxisStateRoundTripsBitForBit) {
   s.output << -0.0, 2.0, 1e-320;
   s.watchdog = WatchdogState{7, 0.30000000000000004};
   const auto fields = flatten(s);
-  ASSERT_EQ(fields.size(), 10u);
+  ASSERT_EQ(fields.size(), 11u);
   const AxisState back = restore_axis_state(fields);
   EXPECT_EQ(back, s);
+  EXPECT_TRUE(bit_equal(back.learning.p_outputs, s.learning.p_outputs));
   EXPECT_TRUE(bit_equal(back.output, s.output));
   EXPECT_TRUE(bit_equal(*back.watchdog.last_norm_2, *s.watchdog.last_norm_2));
   // Before the first trial the watchdog has no last norm.
@@ -126,7 +141,7 @@ TEST(StateIo, AxisStateRoundTripsBitForBit) {
     auto changed = fields;
     if (changed[i].values.empty()) continue;
     changed[i].values.back() += 1.0;
-    EXPECT_NE(restore_axis_state(changed), back) << fields[i].name;
+    EXPECT_FALSE(same(restore_axis_state(changed), back)) << fields[i].name;
   }
 }
 
@@ -163,8 +178,16 @@ TEST(StateIo, BadFieldsNameTheField) {
   LearningState expected = awkward_state();
   expected.nominal_u.resize(0);
   expected.nominal_z.resize(0);
-  EXPECT_EQ(restore_learning_state(old), expected);
-  auto half = fields;
+  expected.p_outputs.resize(0);
+  EXPECT_TRUE(same(restore_learning_state(old), expected));
+  // One saved before the per-output gain existed has no p_outputs and restores with it empty.
+  auto before_mimo = fields;
+  before_mimo.pop_back();
+  ASSERT_EQ(before_mimo.size(), 7u);
+  LearningState no_outputs = awkward_state();
+  no_outputs.p_outputs.resize(0);
+  EXPECT_TRUE(same(restore_learning_state(before_mimo), no_outputs));
+  auto half = before_mimo;
   half.pop_back();
   EXPECT_EQ(error_message([&] { restore_learning_state(half); }),
             "learning state field nominal_z is missing, expected a vector");

@@ -27,6 +27,9 @@ struct LearningState {
   /// model-free algorithm waits for the adjoint trial (model_free.hpp).
   Vector nominal_u;
   Vector nominal_z;
+  /// p_k^i of each output i: MimoKalmanIlc with a per-output gain (mimo_algorithms.hpp), m
+  /// entries. Empty for every other algorithm.
+  Vector p_outputs;
 
   /// Exact: same k, same p (==) and every vector/matrix of the same shape with equal entries.
   friend bool operator==(const LearningState& a, const LearningState& b);
@@ -61,6 +64,11 @@ struct TrialReport {
   std::optional<long> active_constraints;  ///< samples of u_{k+1} at a bound
   /// ModelFreeIlc only: the measurement was the adjoint trial of trial k (false: nominal).
   bool adjoint_trial = false;
+  // MimoKalmanIlc with a per-output gain (mimo_algorithms.hpp) only, one entry per output;
+  // empty otherwise (kappa, p and r_delta above then hold their means over the outputs).
+  Vector kappa_outputs;    ///< kappa_k^i used
+  Vector p_outputs;        ///< p_k^i used
+  Vector r_delta_outputs;  ///< r_Delta,k^i produced
 };
 
 /// The between-trial contract every algorithm meets.

@@ -25,7 +25,8 @@ struct NamedField {
 /// The fields of a LearningState, in this order:
 ///   "iteration" scalar k, "u" vector, "z_hat" vector, "p" scalar, "P" matrix (0 x 0 if unused),
 ///   "nominal_u" vector, "nominal_z" vector (0 entries unless model_free waits for its adjoint
-///   trial).
+///   trial), "p_outputs" vector (0 entries unless a group learns with a per-output gain,
+///   mimo_algorithms.hpp).
 /// Integers are exact as doubles up to 2^53.
 std::vector<NamedField> flatten(const LearningState& state);
 /// The LearningState fields followed by "output" vector, "watchdog.growth" scalar and
@@ -34,7 +35,8 @@ std::vector<NamedField> flatten(const AxisState& state);
 
 /// Rebuilds a state from exactly the fields flatten() writes (in any order); values bit for bit.
 /// A state without both "nominal_u" and "nominal_z" (saved before model_free existed) restores
-/// with them empty; one without the other is refused as missing.
+/// with them empty; one without the other is refused as missing. A state without "p_outputs"
+/// (saved before the per-output gain existed) restores with it empty.
 /// @throws InvalidArgument naming the field when one is missing, unknown, repeated, of the
 ///         wrong kind or size, or an integer field is not an integer in range.
 LearningState restore_learning_state(const std::vector<NamedField>& fields);
