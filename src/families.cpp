@@ -286,6 +286,12 @@ NormOptimalIlc::NormOptimalIlc(const TransferFunction& G, NormOptimalOptions opt
   lq_ = make_lq(G, w, n, backend);
 }
 
+NormOptimalIlc::NormOptimalIlc(LqOperatorPtr lq, NormOptimalOptions options)
+    : options_(std::move(options)), lq_(std::move(lq)) {
+  if (!lq_) throw InvalidArgument("NormOptimalIlc needs an LQ design, got none");
+  options_.validate();
+}
+
 Eigen::Index NormOptimalIlc::samples() const { return lq_->samples(); }
 
 LearningState NormOptimalIlc::initial_state() const { return zero_state(samples()); }

@@ -118,6 +118,12 @@ class NormOptimalIlc final : public LearningAlgorithm {
   /// @throws InvalidArgument when the options are invalid or the LQ backend refuses (n < 2).
   NormOptimalIlc(const TransferFunction& G, NormOptimalOptions options, Eigen::Index n,
                  Backend backend = Backend::automatic);
+  /// On LQ operators built by the caller with W_z = zeta I, zeta = error_weight /
+  /// (input_weight + change_weight), and W_u^-1 = H H^T of options.weight_filter (I without
+  /// it): a group's (make_norm_optimal in mimo_algorithms.hpp builds them), where the
+  /// signals are stacked and G is the lifted block matrix.
+  /// @throws InvalidArgument when lq is null or the options are invalid.
+  NormOptimalIlc(LqOperatorPtr lq, NormOptimalOptions options);
   std::string_view name() const override { return "norm_optimal"; }
   Eigen::Index samples() const override;
   LearningState initial_state() const override;
