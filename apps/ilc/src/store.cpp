@@ -940,6 +940,10 @@ std::int64_t Store::record(long iteration, std::uint64_t measured_hash, bool for
     if (r.next.P.size() != 0 && (r.next.P.rows() != samples_ || r.next.P.cols() != samples_))
       refuse("P is " + std::to_string(r.next.P.rows()) + "x" + std::to_string(r.next.P.cols()) +
              ", expected " + std::to_string(samples_) + "x" + std::to_string(samples_));
+    // A group's per-output gain (MimoKalmanIlc) has no column here yet: refused, not dropped.
+    if (r.next.p_outputs.size() != 0)
+      refuse("the state has p_outputs of " + std::to_string(r.next.p_outputs.size()) +
+             " entries, expected none (the store does not hold a per-output gain yet)");
   }
   Head head = read_head();
   TrialInfo t;
