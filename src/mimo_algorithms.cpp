@@ -167,10 +167,6 @@ TrialReport MimoKalmanIlc::do_step(LearningState& state, const Vector& z, const 
   return report;
 }
 
-}  // namespace ilc
-
-namespace ilc {
-
 MimoLqWeights norm_optimal_weights(const NormOptimalOptions& options) {
   options.validate();
   MimoLqWeights w;

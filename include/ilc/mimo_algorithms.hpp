@@ -72,10 +72,6 @@ class MimoKalmanIlc final : public LearningAlgorithm {
   MimoKalmanOptions options_;
 };
 
-}  // namespace ilc
-
-namespace ilc {
-
 /// The group LQ weights of a norm-optimal design (families.hpp): zeta = error_weight /
 /// (input_weight + change_weight), H = the weight filter on every input (none: W_u = I),
 /// delta_g = 0. @throws InvalidArgument when the options are invalid.
