@@ -20,11 +20,15 @@ void require_iteration(long k) {
   require(k >= 0, "learning state iteration", static_cast<double>(k), ">= 0");
 }
 
-/// The model-free members must be empty for every other algorithm.
+/// The model-free members and the per-output p of a group must be empty for every other
+/// algorithm.
 void require_no_adjoint_wait(const LearningState& s, std::string_view name) {
   if (s.nominal_u.size() != 0 || s.nominal_z.size() != 0)
     throw InvalidArgument("learning state nominal_u and nominal_z must be empty for " +
                           std::string(name) + " (they belong to model_free)");
+  if (s.p_outputs.size() != 0)
+    throw InvalidArgument("learning state p_outputs must be empty for " + std::string(name) +
+                          " (it belongs to a group's per-output gain)");
 }
 
 }  // namespace
@@ -32,7 +36,8 @@ void require_no_adjoint_wait(const LearningState& s, std::string_view name) {
 bool operator==(const LearningState& a, const LearningState& b) {
   return a.iteration == b.iteration && a.p == b.p && same_values(a.u, b.u) &&
          same_values(a.z_hat, b.z_hat) && same_values(a.P, b.P) &&
-         same_values(a.nominal_u, b.nominal_u) && same_values(a.nominal_z, b.nominal_z);
+         same_values(a.nominal_u, b.nominal_u) && same_values(a.nominal_z, b.nominal_z) &&
+         same_values(a.p_outputs, b.p_outputs);
 }
 
 TrialReport LearningAlgorithm::step(LearningState& state, const Vector& z, const Vector* applied,

@@ -458,6 +458,9 @@ void require_only_u(const LearningState& s, std::string_view name) {
   require(s.iteration >= 0, "learning state iteration", static_cast<double>(s.iteration), ">= 0");
   if (s.z_hat.size() != 0 || s.P.size() != 0 || s.nominal_u.size() != 0 || s.nominal_z.size() != 0)
     throw InvalidArgument("learning state of " + std::string(name) + " holds only u");
+  if (s.p_outputs.size() != 0)
+    throw InvalidArgument("learning state p_outputs must be empty for " + std::string(name) +
+                          " (it belongs to a group's per-output gain)");
 }
 
 }  // namespace
@@ -535,6 +538,9 @@ void ConstrainedKalmanIlc::validate(const LearningState& s) const {
   if (s.P.size() != 0 || s.nominal_u.size() != 0 || s.nominal_z.size() != 0)
     throw InvalidArgument("learning state P, nominal_u and nominal_z must be empty for " +
                           std::string(name()));
+  if (s.p_outputs.size() != 0)
+    throw InvalidArgument("learning state p_outputs must be empty for " + std::string(name()) +
+                          " (it belongs to a group's per-output gain)");
 }
 
 TrialReport ConstrainedKalmanIlc::do_step(LearningState& state, const Vector& z,

@@ -32,6 +32,9 @@ void validate_u_only(const LearningState& s, Eigen::Index n, std::string_view na
   if (s.nominal_u.size() != 0 || s.nominal_z.size() != 0)
     throw InvalidArgument("learning state nominal_u and nominal_z must be empty for " +
                           std::string(name) + " (they belong to model_free)");
+  if (s.p_outputs.size() != 0)
+    throw InvalidArgument("learning state p_outputs must be empty for " + std::string(name) +
+                          " (it belongs to a group's per-output gain)");
 }
 
 LearningState zero_state(Eigen::Index n) {

@@ -23,6 +23,10 @@ void ModelFreeIlc::validate(const LearningState& s) const {
   require_signal(s.u, n_, "learning state u");
   if (s.z_hat.size() != 0 || s.P.size() != 0)
     throw InvalidArgument("learning state of model_free holds no z_hat and no P");
+  if (s.p_outputs.size() != 0)
+    throw InvalidArgument(
+        "learning state p_outputs must be empty for model_free"
+        " (it belongs to a group's per-output gain)");
   if ((s.nominal_u.size() == 0) != (s.nominal_z.size() == 0))
     throw InvalidArgument(
         "learning state nominal_u and nominal_z must both be set (waiting for the adjoint "
