@@ -49,15 +49,20 @@ void run(benchmark::State& state, Design design, Eigen::Index n, double fraction
   const auto alg = make(design, n, {.u_min = -bound, .u_max = bound}, options);
   const ilc::LearningState s0 = alg->initial_state();
   ilc::StepWorkspace ws;
-  ilc::TrialReport report;
+  // Plain numbers out of the loop (GCC 12 warns, wrongly, that a TrialReport's optionals copied
+  // out of it may be uninitialised).
+  double iterations = -1.0, residual = -1.0, active = -1.0;
   for (auto _ : state) {
     ilc::LearningState s = s0;
-    report = alg->step(s, z, nullptr, ws);
+    const ilc::TrialReport report = alg->step(s, z, nullptr, ws);
+    iterations = static_cast<double>(report.solver_iterations.value_or(-1));
+    residual = report.solver_residual.value_or(-1.0);
+    active = static_cast<double>(report.active_constraints.value_or(-1));
     benchmark::DoNotOptimize(s.u.data());
   }
-  state.counters["iterations"] = static_cast<double>(report.solver_iterations.value_or(-1));
-  state.counters["residual"] = report.solver_residual.value_or(-1.0);
-  state.counters["active"] = static_cast<double>(report.active_constraints.value_or(-1));
+  state.counters["iterations"] = iterations;
+  state.counters["residual"] = residual;
+  state.counters["active"] = active;
   state.SetComplexityN(n);
 }
 
