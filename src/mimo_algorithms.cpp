@@ -176,8 +176,8 @@ MimoLqWeights norm_optimal_weights(const NormOptimalOptions& options) {
 }
 
 NormOptimalIlc make_norm_optimal(const TransferMatrix& G, const NormOptimalOptions& options,
-                                 Eigen::Index n) {
-  return NormOptimalIlc(make_dense_mimo_lq(G, norm_optimal_weights(options), n), options);
+                                 Eigen::Index n, Backend backend) {
+  return NormOptimalIlc(make_mimo_lq(G, norm_optimal_weights(options), n, backend), options);
 }
 
 }  // namespace ilc

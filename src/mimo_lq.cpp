@@ -1,6 +1,6 @@
-// The parts of the group LQ design common to its backends: the weights' checks and the size
-// check of the per-output model-error energy (the backends: mimo_lq_dense.cpp,
-// mimo_lq_structured.cpp).
+// The parts of the group LQ design common to its backends: the weights' checks, the size check
+// of the per-output model-error energy and the choice of backend (the backends:
+// mimo_lq_dense.cpp, mimo_lq_structured.cpp).
 #include "ilc/mimo_lq.hpp"
 
 #include <cassert>
@@ -33,6 +33,12 @@ void MimoLqOperator::model_error_energies(const Vector& du, Vector& out) const {
   require_size(du, samples(), "model_error_energies: du");
   do_model_error_energies(du, out);
   assert(out.size() == channels());
+}
+
+MimoLqOperatorPtr make_mimo_lq(const TransferMatrix& G, const MimoLqWeights& weights,
+                               Eigen::Index n, Backend backend) {
+  if (backend == Backend::dense) return make_dense_mimo_lq(G, weights, n);
+  return make_structured_mimo_lq(G, weights, n);
 }
 
 }  // namespace ilc

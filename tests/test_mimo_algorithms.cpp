@@ -450,43 +450,53 @@ TEST(MimoFamilies, NormOptimalOnACoupledGroupIsTheDenseClosedForm) {
     const TransferMatrix G = random_coupled(rng, m, 3);
     const Matrix Gl = lifted_by_loops(G, n);
     const Eigen::Index N = m * n;
-    for (double rho : {0.0, 0.3}) {
-      NormOptimalOptions o;
-      o.error_weight = 4.0;
-      o.input_weight = rho;
-      o.change_weight = 0.5;
-      const NormOptimalIlc alg = make_norm_optimal(G, o, n);
-      EXPECT_EQ(alg.samples(), N);
-      const Vector u = random_vector(rng, N), z = random_vector(rng, N), e = -z;
-      LearningState s = alg.initial_state();
-      s.u = u;
-      alg.step(s, z);
-      const double W = o.error_weight, lambda = o.change_weight;
-      const Matrix GtG = Gl.transpose() * Gl;
-      const Matrix A = W * GtG + (rho + lambda) * Matrix::Identity(N, N);
-      const Vector rhs = (lambda * Matrix::Identity(N, N) + W * GtG) * u + W * Gl.transpose() * e;
-      ILC_EXPECT_NEAR_REL(s.u, Vector(A.fullPivLu().solve(rhs)), 1e-9);
-    }
+    for (double rho : {0.0, 0.3})
+      for (Backend backend : {Backend::dense, Backend::structured}) {
+        NormOptimalOptions o;
+        o.error_weight = 4.0;
+        o.input_weight = rho;
+        o.change_weight = 0.5;
+        const NormOptimalIlc alg = make_norm_optimal(G, o, n, backend);
+        EXPECT_EQ(alg.lq().backend(), backend);
+        EXPECT_EQ(alg.samples(), N);
+        const Vector u = random_vector(rng, N), z = random_vector(rng, N), e = -z;
+        LearningState s = alg.initial_state();
+        s.u = u;
+        alg.step(s, z);
+        const double W = o.error_weight, lambda = o.change_weight;
+        const Matrix GtG = Gl.transpose() * Gl;
+        const Matrix A = W * GtG + (rho + lambda) * Matrix::Identity(N, N);
+        const Vector rhs = (lambda * Matrix::Identity(N, N) + W * GtG) * u + W * Gl.transpose() * e;
+        ILC_EXPECT_NEAR_REL(s.u, Vector(A.fullPivLu().solve(rhs)), 1e-9);
+      }
     // With a weight filter: W_u = (H H^T)^-1 on every input.
     NormOptimalOptions o;
     o.error_weight = 2.0;
     o.input_weight = 0.1;
     o.change_weight = 1.0;
     o.weight_filter = random_stable(rng, 2, false, 0.7);
-    const NormOptimalIlc alg = make_norm_optimal(G, o, n);
+    const NormOptimalIlc alg = make_norm_optimal(G, o, n, Backend::dense);
     const Vector u = random_vector(rng, N), z = random_vector(rng, N);
     LearningState s = alg.initial_state();
     s.u = u;
     alg.step(s, z);
+    const NormOptimalIlc structured = make_norm_optimal(G, o, n);
+    LearningState s_structured = structured.initial_state();
+    s_structured.u = u;
+    structured.step(s_structured, z);
+    ILC_EXPECT_NEAR_REL(s_structured.u, s.u, 1e-9);
+    // The closed form multiplied through by W_u^-1 = blockdiag(H H^T), so that the test never
+    // forms W_u, the inverse of the ill-conditioned H H^T:
+    //   (W W_u^-1 G^T G + (rho + lambda) I) u_{k+1} = (lambda I + W W_u^-1 G^T G) u_k
+    //                                                 + W W_u^-1 G^T e_k.
     Matrix Wu_inv = Matrix::Identity(N, N);
     for (int j = 0; j < m; ++j)
       Wu_inv.block(j * n, j * n, n, n) = zero_phase_matrix(*o.weight_filter, n);
-    const Matrix Wu = Wu_inv.inverse();
-    const Matrix GtG = Gl.transpose() * Gl;
-    const Matrix A = o.error_weight * GtG + (o.input_weight + o.change_weight) * Wu;
-    const Vector rhs =
-        (o.change_weight * Wu + o.error_weight * GtG) * u - o.error_weight * Gl.transpose() * z;
-    ILC_EXPECT_NEAR_REL(s.u, Vector(A.fullPivLu().solve(rhs)), 1e-7);
+    const Matrix WGtG = o.error_weight * Wu_inv * Gl.transpose() * Gl;
+    const Matrix A = WGtG + (o.input_weight + o.change_weight) * Matrix::Identity(N, N);
+    const Vector rhs = (o.change_weight * Matrix::Identity(N, N) + WGtG) * u -
+                       o.error_weight * Wu_inv * Gl.transpose() * z;
+    ILC_EXPECT_NEAR_REL(s.u, Vector(A.fullPivLu().solve(rhs)), 1e-9);
   }
   NormOptimalOptions bad;
   bad.error_weight = 0.0;
@@ -550,6 +560,46 @@ TEST(MimoFamilies, GradientOnACoupledGroupIsTheDenseFormulaWithTheBlockStepBound
     const auto grows = run(GradientIlc(op, above), 200);
     EXPECT_GT(grows.back(), 10.0 * grows.front());
   }
+}
+
+// p_outputs belongs to MimoKalmanIlc's per-output gain: == compares it, and every other
+// algorithm refuses a state that carries it instead of ignoring it.
+TEST(MimoKalmanIlc, PerOutputStateIsComparedAndRefusedByTheSisoAlgorithms) {
+  const TransferFunction g({0.0, 0.1}, {1.0, -0.9});
+  const Eigen::Index n = 20;
+  LearningState a;
+  a.u = Vector::Zero(n);
+  LearningState b = a;
+  b.p_outputs = Vector::Constant(2, 1.0);
+  EXPECT_NE(a, b);
+  const KalmanIlc kalman(make_lq(g, LqWeights{}, n), KalmanOptions{});
+  LearningState k = kalman.initial_state();
+  k.p_outputs = Vector::Constant(1, 1.0);
+  EXPECT_EQ(::ilc::testing::error_message([&] { kalman.validate(k); }),
+            "learning state p_outputs must be empty for adaptive (it belongs to a group's "
+            "per-output gain)");
+  GradientOptions go;
+  const GradientIlc gradient(make_model_operator(g, n), go);
+  LearningState s = gradient.initial_state();
+  s.p_outputs = Vector::Constant(1, 1.0);
+  EXPECT_EQ(::ilc::testing::error_message([&] { gradient.validate(s); }),
+            "learning state p_outputs must be empty for gradient (it belongs to a group's "
+            "per-output gain)");
+}
+
+TEST(MimoLq, MakeMimoLqChoosesTheBackend) {
+  const TransferMatrix G(
+      {{TransferFunction({0.0, 0.1}, {1.0, -0.9}), TransferFunction::gain(0.0)},
+       {TransferFunction({0.0, 0.05}, {1.0, -0.5}), TransferFunction({0.0, 0.2}, {1.0, -0.8})}});
+  MimoLqWeights w;
+  w.zeta = 10.0;
+  const Eigen::Index n = 30;
+  const MimoLqOperatorPtr automatic = make_mimo_lq(G, w, n);
+  const MimoLqOperatorPtr dense = make_mimo_lq(G, w, n, Backend::dense);
+  EXPECT_EQ(automatic->backend(), Backend::structured);
+  EXPECT_EQ(dense->backend(), Backend::dense);
+  const Vector v = Vector::LinSpaced(2 * n, -1.0, 1.0);
+  ILC_EXPECT_NEAR_REL(automatic->solve_S(v), dense->solve_S(v), 1e-12);
 }
 
 }  // namespace

@@ -79,10 +79,9 @@ MimoLqWeights norm_optimal_weights(const NormOptimalOptions& options);
 
 /// Norm-optimal ILC on a square group, on stacked signals with the lifted block G:
 ///   u_{k+1} = (W G^T G + (rho+lambda) W_u)^-1 [(lambda W_u + W G^T G) u_k + W G^T e_k],
-/// through the dense group LQ backend (make_dense_mimo_lq; the structured one joins at the
-/// merge of the group backends).
+/// through the group LQ backend chosen (make_mimo_lq; automatic = structured, O(n)).
 /// @throws InvalidArgument when the options are invalid, G is not square or n < 2.
 NormOptimalIlc make_norm_optimal(const TransferMatrix& G, const NormOptimalOptions& options,
-                                 Eigen::Index n);
+                                 Eigen::Index n, Backend backend = Backend::automatic);
 
 }  // namespace ilc

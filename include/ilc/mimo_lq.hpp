@@ -66,4 +66,9 @@ MimoLqOperatorPtr make_dense_mimo_lq(const TransferMatrix& G, const MimoLqWeight
 MimoLqOperatorPtr make_structured_mimo_lq(const TransferMatrix& G, const MimoLqWeights& weights,
                                           Eigen::Index n);
 
+/// automatic: structured (the weights of a group are always filters), dense when asked.
+/// @throws InvalidArgument as the backend chosen.
+MimoLqOperatorPtr make_mimo_lq(const TransferMatrix& G, const MimoLqWeights& weights,
+                               Eigen::Index n, Backend backend = Backend::automatic);
+
 }  // namespace ilc
