@@ -140,6 +140,12 @@ def test_pickles_through_the_librarys_flatten():
     ALGS["full_covariance"].step(s, y_of(8, 0))
     state = s.__getstate__()
     assert state[0] == 2
-    assert [f[0] for f in state[1]] == ["iteration", "u", "z_hat", "p", "P", "nominal_u", "nominal_z"]
+    assert [f[0] for f in state[1]] == [
+        "iteration", "u", "z_hat", "p", "P", "nominal_u", "nominal_z", "p_outputs"]
+    # Without "u" (a field every state has) the restore is refused; "p_outputs" may be missing
+    # (a state pickled before groups existed).
     with pytest.raises(ValueError, match="field"):
-        ilc.LearningState.__new__(ilc.LearningState).__setstate__((2, state[1][:-1]))
+        ilc.LearningState.__new__(ilc.LearningState).__setstate__((2, state[1][:1] + state[1][2:]))
+    old = ilc.LearningState.__new__(ilc.LearningState)
+    old.__setstate__((2, state[1][:-1]))
+    assert old == s
