@@ -8,42 +8,19 @@
 #include <random>
 
 #include "ilc/mimo_algorithms.hpp"
-#include "testing.hpp"
+#include "mimo_testing.hpp"
 
 namespace ilc {
 namespace {
+
+using testing::lifted_by_loops;
+using testing::random_coupled;
 
 using testing::error_message;
 using testing::impulse_response;
 using testing::random_stable;
 using testing::random_vector;
 using testing::toeplitz_by_loops;
-
-/// Orders 1 .. max_order, lightly damped (pole radius up to 0.97), delays 0-2 on every entry.
-TransferMatrix random_coupled(std::mt19937_64& rng, int m, int max_order) {
-  std::uniform_int_distribution<int> order(1, max_order), delay(0, 2);
-  std::vector<std::vector<TransferFunction>> rows;
-  for (int i = 0; i < m; ++i) {
-    std::vector<TransferFunction> row;
-    for (int j = 0; j < m; ++j) {
-      const TransferFunction g = random_stable(rng, order(rng), true, 0.97);
-      std::vector<double> num(static_cast<std::size_t>(delay(rng)), 0.0);
-      num.insert(num.end(), g.num().begin(), g.num().end());
-      row.emplace_back(num, g.den());
-    }
-    rows.push_back(std::move(row));
-  }
-  return TransferMatrix(std::move(rows));
-}
-
-Matrix lifted_by_loops(const TransferMatrix& G, Eigen::Index n) {
-  Matrix L = Matrix::Zero(G.outputs() * n, G.inputs() * n);
-  for (int i = 0; i < G.outputs(); ++i)
-    for (int j = 0; j < G.inputs(); ++j)
-      L.block(i * n, j * n, n, n) =
-          toeplitz_by_loops(impulse_response(G(i, j).num(), G(i, j).den(), n));
-  return L;
-}
 
 /// G scaled by `gain` on every entry: a plant with a relative model error.
 TransferMatrix scaled(const TransferMatrix& G, double gain) {

@@ -5,10 +5,12 @@
 #include <cmath>
 
 #include "ilc/mimo_analysis.hpp"
-#include "testing.hpp"
+#include "mimo_testing.hpp"
 
 namespace ilc {
 namespace {
+
+using testing::lifted_by_loops;
 
 using testing::error_message;
 using testing::impulse_response;
@@ -17,16 +19,6 @@ using testing::toeplitz_by_loops;
 
 TransferFunction tf(std::vector<double> num, std::vector<double> den) {
   return TransferFunction(std::move(num), std::move(den));
-}
-
-/// The lifted block matrix by loops (impulse responses by the difference equation).
-Matrix lifted_by_loops(const TransferMatrix& G, Eigen::Index n) {
-  Matrix L = Matrix::Zero(G.outputs() * n, G.inputs() * n);
-  for (int i = 0; i < G.outputs(); ++i)
-    for (int j = 0; j < G.inputs(); ++j)
-      L.block(i * n, j * n, n, n) =
-          toeplitz_by_loops(impulse_response(G(i, j).num(), G(i, j).den(), n));
-  return L;
 }
 
 Matrix zero_phase_by_loops(const std::vector<TransferFunction>& H, int m, Eigen::Index n) {
@@ -56,7 +48,6 @@ TransferMatrix random_coupled(std::mt19937_64& rng, int m, double coupling) {
     }
   return TransferMatrix(e);
 }
-
 
 // ---------------------------------------------------------------------------------------------
 
