@@ -79,6 +79,7 @@ AxisUpdate AxisLearner::update(AxisState& state, const Vector& y_measured, const
   state.learning.P.swap(ws.next.P);
   state.learning.nominal_u.swap(ws.next.nominal_u);
   state.learning.nominal_z.swap(ws.next.nominal_z);
+  state.learning.p_outputs.swap(ws.next.p_outputs);
   state.learning.p = ws.next.p;
   state.learning.iteration = ws.next.iteration;
   state.output.swap(ws.output);

@@ -3,6 +3,7 @@
 #include <cassert>
 #include <cmath>
 #include <string>
+#include <utility>
 
 #include "filter_kernels.hpp"
 #include "ilc/analysis.hpp"
@@ -285,6 +286,40 @@ ModelOperatorPtr make_model_operator(const TransferMatrix& G, Eigen::Index n, Ba
   if (n < 2) throw InvalidArgument("samples n " + std::to_string(n) + " must be at least 2");
   if (backend == Backend::dense) return std::make_shared<DenseMimoModel>(G.lifted(n));
   return std::make_shared<StructuredMimoModel>(G, n);
+}
+
+namespace {
+
+class Channelwise final : public SignalOperator {
+ public:
+  Channelwise(SignalOperatorPtr op, int channels) : op_(std::move(op)), channels_(channels) {}
+  Eigen::Index samples() const override { return channels_ * op_->samples(); }
+  Vector apply(const Vector& x) const override {
+    const Eigen::Index n = op_->samples();
+    Vector out(samples());
+    for (int j = 0; j < channels_; ++j) out.segment(j * n, n) = op_->apply(x.segment(j * n, n));
+    return out;
+  }
+  Matrix matrix() const override {
+    const Eigen::Index n = op_->samples();
+    const Matrix block = op_->matrix();
+    Matrix out = Matrix::Zero(samples(), samples());
+    for (int j = 0; j < channels_; ++j) out.block(j * n, j * n, n, n) = block;
+    return out;
+  }
+
+ private:
+  SignalOperatorPtr op_;
+  int channels_;
+};
+
+}  // namespace
+
+SignalOperatorPtr channelwise(SignalOperatorPtr op, int channels) {
+  if (!op) throw InvalidArgument("channelwise needs an operator, got none");
+  require_at_least(channels, "channels", 1);
+  if (channels == 1) return op;
+  return std::make_shared<Channelwise>(std::move(op), channels);
 }
 
 }  // namespace ilc

@@ -161,6 +161,28 @@ TEST(TransferMatrix, BadShapesAreRefusedWithOneLine) {
             "state space: D has 2 rows, expected 1 (the rows of C)");
 }
 
+TEST(Channelwise, AppliesTheOperatorToEachChannelAsTheBlockDiagonalMatrix) {
+  std::mt19937_64 rng(31);
+  const Eigen::Index n = 23;
+  const auto q = zero_phase_filter(random_stable(rng, 2, false), n);
+  const Matrix Q = q->matrix();
+  for (int m : {1, 2, 3}) {
+    const auto op = channelwise(q, m);
+    ASSERT_EQ(op->samples(), m * n);
+    // The reference: blockdiag(Q, ..., Q) written out entry by entry.
+    Matrix B = Matrix::Zero(m * n, m * n);
+    for (int j = 0; j < m; ++j)
+      for (Eigen::Index r = 0; r < n; ++r)
+        for (Eigen::Index c = 0; c < n; ++c) B(j * n + r, j * n + c) = Q(r, c);
+    EXPECT_EQ(op->matrix(), B);
+    const Vector x = random_vector(rng, m * n);
+    ILC_EXPECT_NEAR_REL(op->apply(x), B * x, 1e-14);
+  }
+  EXPECT_EQ(error_message([&] { channelwise(nullptr, 2); }),
+            "channelwise needs an operator, got none");
+  EXPECT_NE(error_message([&] { channelwise(q, 0); }).find("channels"), std::string::npos);
+}
+
 TEST(MimoModelOperator, DenseAndStructuredEqualTheLiftedProduct) {
   std::mt19937_64 rng(99);
   const TransferMatrix G = random_coupled(rng, 3, 3);

@@ -9,6 +9,7 @@
 #include "ilc/design.hpp"
 #include "ilc/excitation.hpp"
 #include "ilc/families.hpp"
+#include "ilc/group.hpp"
 #include "ilc/identification.hpp"
 #include "ilc/lifted.hpp"
 #include "ilc/limits.hpp"

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "ilc/families.hpp"
+#include "ilc/operators.hpp"
 #include "ilc/system.hpp"
 
 namespace ilc {
@@ -75,5 +76,10 @@ class TransferMatrix {
 ///         matrix (one output per input)") or n < 2.
 ModelOperatorPtr make_model_operator(const TransferMatrix& G, Eigen::Index n,
                                      Backend backend = Backend::automatic);
+
+/// The same operator on every channel of a stacked signal: blockdiag(op, ..., op), m n samples
+/// (a group's Q filter). apply is O(op) per channel; matrix() is the dense block matrix.
+/// @throws InvalidArgument when op is null or channels < 1.
+SignalOperatorPtr channelwise(SignalOperatorPtr op, int channels);
 
 }  // namespace ilc

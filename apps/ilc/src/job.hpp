@@ -6,6 +6,8 @@
 #include <ilc/algorithms.hpp>
 #include <ilc/constrained.hpp>
 #include <ilc/lq.hpp>
+#include <ilc/mimo_algorithms.hpp>
+#include <ilc/mimo_system.hpp>
 #include <ilc/watchdog.hpp>
 #include <map>
 #include <memory>
@@ -85,16 +87,46 @@ struct AxisSpec {
   std::map<std::string, int> key_lines;
 };
 
+/// A group of coupled axes learned together (`groups:` in the job file, issue 15): one square
+/// transfer matrix over the listed axes, whose order is the order of the model's rows (outputs)
+/// and columns (inputs) and of the channels of the stacked signals (ilc/mimo_system.hpp).
+///
+/// The group carries the learning keys (algorithm, zeta, weight_filter, p0, r_n, r_delta_d,
+/// delta_g, kappa, backend, error_weight, input_weight, change_weight, step, gain, q_filter,
+/// gain_structure); its axes keep name, reference, u_max, du_max, diverge_after and
+/// diverge_policy, and a learning key on a grouped axis is an error naming the group.
+struct GroupSpec {
+  std::string name;
+  std::vector<int> axes;  ///< indices into Job::axes, in the model's order (at least 2, each axis
+                          ///< in at most one group)
+  /// The model: `model: {transfer: [[{num, den}, ...], ...]}`, or `model: {A, B, C, D}`
+  /// converted by TransferMatrix::from_state_space. Always set after parse_job.
+  std::optional<ilc::TransferMatrix> model;
+  /// The learning keys as an axis would hold them (num and den empty; r_n unused: see r_n).
+  AxisSpec design;
+  /// `r_n`: one value for every output, or one per output (per_output gain only).
+  std::vector<double> r_n{5e-5};
+  /// `gain_structure: per_output | scalar` (Kalman family; default per_output).
+  ilc::GainStructure gain_structure = ilc::GainStructure::per_output;
+  /// "groups[i] (name)" and the line of the group and of each key, for messages.
+  std::string label;
+  int line = 0;
+  std::map<std::string, int> key_lines;
+};
+
 struct Job {
   std::string source;  ///< the job file's name as given, for messages
   long samples = 0;    ///< n
   std::optional<double> sample_time;
   bool time_column = false;  ///< write a leading time column into output files
   std::vector<AxisSpec> axes;
+  std::vector<GroupSpec> groups;  ///< `groups:`; axes outside every group are learned alone
   /// Keys that the axis's algorithm does not use (kept so that a job can switch algorithms):
   /// one message each, printed by `ilc init`.
   std::vector<std::string> warnings;
   std::vector<std::string> axis_names() const;
+  /// The index into `groups` of the group axis `axis` belongs to; nullopt for a SISO axis.
+  std::optional<std::size_t> group_of(std::size_t axis) const;
 };
 
 /// Parses and validates a job. Throws InputError "<source>:<line>: <key>: <problem>, expected
@@ -111,5 +143,11 @@ inline constexpr Eigen::Index max_dense_samples = 2000;
 /// InputError prefixed with the job file, the line and the axis; so is `backend: dense` above
 /// max_dense_samples.
 std::unique_ptr<ilc::LearningAlgorithm> make_algorithm(const Job& job, const AxisSpec& axis);
+
+/// Builds the library algorithm of one group on stacked signals (m n samples): MimoKalmanIlc
+/// (adaptive, fixed_gain, kalman), make_norm_optimal, GradientIlc on the group's model operator,
+/// or the group inverse when the library has it. Errors as make_algorithm, naming the group.
+std::unique_ptr<ilc::LearningAlgorithm> make_group_algorithm(const Job& job,
+                                                            const GroupSpec& group);
 
 }  // namespace ilc::app
