@@ -21,7 +21,7 @@ endif()
 
 set(ILC_PYTHON_PACKAGE_DIR ${CMAKE_CURRENT_BINARY_DIR}/ilc)
 pybind11_add_module(ilc_python MODULE src/module.cpp src/state.cpp src/app.cpp src/safety.cpp
-                    src/workflow.cpp src/families.cpp)
+                    src/workflow.cpp src/families.cpp src/mimo.cpp)
 target_link_libraries(ilc_python PRIVATE ilc_app ilc_warnings)
 set_target_properties(ilc_python PROPERTIES OUTPUT_NAME _ilc LIBRARY_OUTPUT_DIRECTORY ${ILC_PYTHON_PACKAGE_DIR})
 

@@ -23,6 +23,7 @@ void bind_app(py::module_& m);
 void bind_safety(py::module_& m);
 void bind_workflow(py::module_& m);
 void bind_families(py::module_& m);
+void bind_mimo(py::module_& m);
 py::list fields_to_python(const std::vector<NamedField>& fields);
 std::vector<NamedField> fields_from_python(const py::list& list);
 }  // namespace ilc::python
@@ -58,6 +59,31 @@ py::object opt_long(const std::optional<long>& v) {
   return v ? py::object(py::int_(*v)) : py::object(py::none());
 }
 
+/// A per-output vector of the report: None when empty (every algorithm but a group's
+/// per-output gain), else a copy.
+py::object opt_vector(const Vector& v) {
+  return v.size() ? py::object(to_numpy(Vector(v))) : py::object(py::none());
+}
+
+Vector vector_or_empty(const std::optional<DoubleArray>& a, const char* what) {
+  return a ? to_vector(*a, what) : Vector();
+}
+
+/// Exact equality of two vectors of possibly different lengths.
+bool same_vector(const Vector& a, const Vector& b) { return a.size() == b.size() && a == b; }
+
+std::string repr_vector(const Vector& v) {
+  std::string s = "[";
+  // Appended piece by piece: GCC 12's LTO pass warns (-Wstringop-overflow, a false positive)
+  // on operator+ with a temporary here (as in convert.hpp).
+  for (Eigen::Index i = 0; i < v.size(); ++i) {
+    if (i) s.append(", ");
+    s.append(format_value(v(i)));
+  }
+  s.append("]");
+  return s;
+}
+
 std::string report_repr(const TrialReport& r) {
   auto o = [](const std::optional<double>& v) { return v ? repr_number(*v) : std::string("None"); };
   std::string s = "TrialReport(iteration=" + std::to_string(r.iteration) + ", kappa=" + o(r.kappa) +
@@ -68,6 +94,10 @@ std::string report_repr(const TrialReport& r) {
   if (r.solver_residual) s += ", solver_residual=" + repr_number(*r.solver_residual);
   if (r.active_constraints) s += ", active_constraints=" + std::to_string(*r.active_constraints);
   if (r.adjoint_trial) s += ", adjoint_trial=True";
+  // A group's per-output gain only.
+  if (r.kappa_outputs.size()) s += ", kappa_outputs=" + repr_vector(r.kappa_outputs);
+  if (r.p_outputs.size()) s += ", p_outputs=" + repr_vector(r.p_outputs);
+  if (r.r_delta_outputs.size()) s += ", r_delta_outputs=" + repr_vector(r.r_delta_outputs);
   return s + ")";
 }
 
@@ -76,7 +106,9 @@ TrialReport make_report(long iteration, std::optional<double> kappa, std::option
                         std::optional<double> r_delta, double norm_inf, double norm_2,
                         std::optional<long> solver_iterations,
                         std::optional<double> solver_residual,
-                        std::optional<long> active_constraints, bool adjoint_trial) {
+                        std::optional<long> active_constraints, bool adjoint_trial,
+                        Vector kappa_outputs = {}, Vector p_outputs = {},
+                        Vector r_delta_outputs = {}) {
   TrialReport r;
   r.iteration = iteration;
   r.kappa = kappa;
@@ -88,6 +120,9 @@ TrialReport make_report(long iteration, std::optional<double> kappa, std::option
   r.solver_residual = solver_residual;
   r.active_constraints = active_constraints;
   r.adjoint_trial = adjoint_trial;
+  r.kappa_outputs = std::move(kappa_outputs);
+  r.p_outputs = std::move(p_outputs);
+  r.r_delta_outputs = std::move(r_delta_outputs);
   return r;
 }
 
@@ -95,7 +130,9 @@ bool same_report(const TrialReport& a, const TrialReport& b) {
   return a.iteration == b.iteration && a.kappa == b.kappa && a.p == b.p && a.r_delta == b.r_delta &&
          a.norm_inf == b.norm_inf && a.norm_2 == b.norm_2 &&
          a.solver_iterations == b.solver_iterations && a.solver_residual == b.solver_residual &&
-         a.active_constraints == b.active_constraints && a.adjoint_trial == b.adjoint_trial;
+         a.active_constraints == b.active_constraints && a.adjoint_trial == b.adjoint_trial &&
+         same_vector(a.kappa_outputs, b.kappa_outputs) && same_vector(a.p_outputs, b.p_outputs) &&
+         same_vector(a.r_delta_outputs, b.r_delta_outputs);
 }
 
 /// Pickles through the library's flatten()/restore_learning_state(), so that a member added to
@@ -354,19 +391,27 @@ What one between-trial step used and produced: iteration k, kappa_k, p_k, r_Delt
 traditional ILC (14) and the families, which have none), |z_k|_inf and |z_k|_2 of the measured
 signal. The constrained algorithms add the QP solver's solver_iterations, solver_residual and
 active_constraints (None otherwise); adjoint_trial is True when a ModelFreeIlc step took the
-measurement of an adjoint trial.)doc")
+measurement of an adjoint trial. MimoKalmanIlc with the per-output gain adds kappa_outputs,
+p_outputs and r_delta_outputs (one entry per output; kappa, p and r_delta are then their means).)doc")
       .def(py::init([](long iteration, std::optional<double> kappa, std::optional<double> p,
                        std::optional<double> r_delta, double norm_inf, double norm_2,
                        std::optional<long> solver_iterations, std::optional<double> solver_residual,
-                       std::optional<long> active_constraints, bool adjoint_trial) {
+                       std::optional<long> active_constraints, bool adjoint_trial,
+                       std::optional<DoubleArray> kappa_outputs,
+                       std::optional<DoubleArray> p_outputs,
+                       std::optional<DoubleArray> r_delta_outputs) {
              return make_report(iteration, kappa, p, r_delta, norm_inf, norm_2, solver_iterations,
-                                solver_residual, active_constraints, adjoint_trial);
+                                solver_residual, active_constraints, adjoint_trial,
+                                vector_or_empty(kappa_outputs, "kappa_outputs"),
+                                vector_or_empty(p_outputs, "p_outputs"),
+                                vector_or_empty(r_delta_outputs, "r_delta_outputs"));
            }),
            py::kw_only(), py::arg("iteration") = 0, py::arg("kappa") = py::none(),
            py::arg("p") = py::none(), py::arg("r_delta") = py::none(), py::arg("norm_inf") = 0.0,
            py::arg("norm_2") = 0.0, py::arg("solver_iterations") = py::none(),
            py::arg("solver_residual") = py::none(), py::arg("active_constraints") = py::none(),
-           py::arg("adjoint_trial") = false)
+           py::arg("adjoint_trial") = false, py::arg("kappa_outputs") = py::none(),
+           py::arg("p_outputs") = py::none(), py::arg("r_delta_outputs") = py::none())
       .def_readonly("iteration", &TrialReport::iteration, "k, the trial the measurement came from.")
       .def_property_readonly(
           "kappa", [](const TrialReport& r) { return opt(r.kappa); },
@@ -392,33 +437,58 @@ measurement of an adjoint trial.)doc")
       .def_readonly("adjoint_trial", &TrialReport::adjoint_trial,
                     "ModelFreeIlc: the measurement was the adjoint trial of trial k (False: the "
                     "nominal trial, and for every other algorithm).")
+      .def_property_readonly(
+          "kappa_outputs", [](const TrialReport& r) { return opt_vector(r.kappa_outputs); },
+          "kappa_k^i used by each output i (MimoKalmanIlc with the per-output gain; a copy), or "
+          "None.")
+      .def_property_readonly(
+          "p_outputs", [](const TrialReport& r) { return opt_vector(r.p_outputs); },
+          "p_k^i used by each output i (per-output gain; a copy), or None.")
+      .def_property_readonly(
+          "r_delta_outputs", [](const TrialReport& r) { return opt_vector(r.r_delta_outputs); },
+          "r_Delta,k^i produced for each output i (per-output gain, Algorithm 1, step 5(c); a "
+          "copy), or None.")
       .def("__eq__", &same_report, py::is_operator())
       .def("__repr__", &report_repr)
       .def(py::pickle(
           [](const TrialReport& r) {
+            auto list = [](const Vector& v) {
+              return std::vector<double>(v.data(), v.data() + v.size());
+            };
             return py::make_tuple(r.iteration, opt(r.kappa), opt(r.p), opt(r.r_delta), r.norm_inf,
                                   r.norm_2, opt_long(r.solver_iterations), opt(r.solver_residual),
-                                  opt_long(r.active_constraints), r.adjoint_trial);
+                                  opt_long(r.active_constraints), r.adjoint_trial,
+                                  list(r.kappa_outputs), list(r.p_outputs),
+                                  list(r.r_delta_outputs));
           },
           [](const py::tuple& t) {
-            // Six fields: a report pickled before the constrained and model-free fields.
-            if (t.size() != 6 && t.size() != 10)
+            // Six fields: a report pickled before the constrained and model-free fields; ten:
+            // before the per-output fields of a group.
+            if (t.size() != 6 && t.size() != 10 && t.size() != 13)
               throw py::value_error("TrialReport pickle: " + std::to_string(t.size()) +
-                                    " fields, expected 6 or 10");
-            const bool all = t.size() == 10;
-            return make_report(
-                t[0].cast<long>(), t[1].cast<std::optional<double>>(),
-                t[2].cast<std::optional<double>>(), t[3].cast<std::optional<double>>(),
-                t[4].cast<double>(), t[5].cast<double>(),
-                all ? t[6].cast<std::optional<long>>() : std::nullopt,
-                all ? t[7].cast<std::optional<double>>() : std::nullopt,
-                all ? t[8].cast<std::optional<long>>() : std::nullopt, all && t[9].cast<bool>());
+                                    " fields, expected 6, 10 or 13");
+            const bool all = t.size() >= 10;
+            auto vec = [&t](std::size_t i) {
+              if (t.size() < 13) return Vector();
+              const auto v = t[i].cast<std::vector<double>>();
+              return Vector(
+                  Eigen::Map<const Vector>(v.data(), static_cast<Eigen::Index>(v.size())));
+            };
+            return make_report(t[0].cast<long>(), t[1].cast<std::optional<double>>(),
+                               t[2].cast<std::optional<double>>(),
+                               t[3].cast<std::optional<double>>(), t[4].cast<double>(),
+                               t[5].cast<double>(),
+                               all ? t[6].cast<std::optional<long>>() : std::nullopt,
+                               all ? t[7].cast<std::optional<double>>() : std::nullopt,
+                               all ? t[8].cast<std::optional<long>>() : std::nullopt,
+                               all && t[9].cast<bool>(), vec(10), vec(11), vec(12));
           }));
 
   py::class_<PyState>(m, "LearningState", R"doc(
 The learning state before trial k: iteration k, u_k, z_hat_k (Kalman algorithms), p_k (scalar
-recursion), P_k (full covariance), and nominal_u, nominal_z (ModelFreeIlc between a nominal trial
-and its adjoint trial: u_k^applied and z_k of the nominal trial; empty otherwise). Compares with ==
+recursion), P_k (full covariance), nominal_u, nominal_z (ModelFreeIlc between a nominal trial
+and its adjoint trial: u_k^applied and z_k of the nominal trial; empty otherwise), and p_outputs
+(p_k^i of each output of a group with MimoKalmanIlc's per-output gain; empty otherwise). Compares with ==
 (bitwise on every field) and pickles exactly.
 
 state.u, state.z_hat, state.nominal_u and state.nominal_z are read-only float64 arrays that view the state's memory (no copy). Each
@@ -427,7 +497,8 @@ state then continues in a copy). state.P is a copy. Assigning u, z_hat or P copi
 A state must not be stepped or read by two threads at once (RuntimeError).)doc")
       .def(py::init([](long iteration, std::optional<DoubleArray> u,
                        std::optional<DoubleArray> z_hat, double p, std::optional<Matrix> P,
-                       std::optional<DoubleArray> nominal_u, std::optional<DoubleArray> nominal_z) {
+                       std::optional<DoubleArray> nominal_u, std::optional<DoubleArray> nominal_z,
+                       std::optional<DoubleArray> p_outputs) {
              LearningState s;
              s.iteration = iteration;
              if (u) s.u = to_vector(*u, "u");
@@ -436,11 +507,13 @@ A state must not be stepped or read by two threads at once (RuntimeError).)doc")
              if (P) s.P = std::move(*P);
              if (nominal_u) s.nominal_u = to_vector(*nominal_u, "nominal_u");
              if (nominal_z) s.nominal_z = to_vector(*nominal_z, "nominal_z");
+             if (p_outputs) s.p_outputs = to_vector(*p_outputs, "p_outputs");
              return PyState(std::move(s));
            }),
            py::kw_only(), py::arg("iteration") = 0, py::arg("u") = py::none(),
            py::arg("z_hat") = py::none(), py::arg("p") = 0.0, py::arg("P") = py::none(),
-           py::arg("nominal_u") = py::none(), py::arg("nominal_z") = py::none())
+           py::arg("nominal_u") = py::none(), py::arg("nominal_z") = py::none(),
+           py::arg("p_outputs") = py::none())
       .def_property(
           "iteration", [](const PyState& s) { return s.get().iteration; },
           [](PyState& s, long k) { s.mutate().iteration = k; }, "k, the trial this state is for.")
@@ -474,6 +547,13 @@ A state must not be stepped or read by two threads at once (RuntimeError).)doc")
           },
           "ModelFreeIlc waiting for the adjoint trial: z_k of the nominal trial k; empty otherwise "
           "(read-only view).")
+      .def_property(
+          "p_outputs", [](const PyState& s) { return to_numpy(Vector(s.get().p_outputs)); },
+          [](PyState& s, const DoubleArray& a) {
+            s.mutate().p_outputs = to_vector(a, "p_outputs");
+          },
+          "p_k^i of each output (MimoKalmanIlc with the per-output gain, m entries; empty "
+          "otherwise; a copy).")
       .def(
           "copy", [](const PyState& s) { return PyState(s.get()); },
           "An independent copy of the state.")
@@ -491,6 +571,7 @@ A state must not be stepped or read by two threads at once (RuntimeError).)doc")
                     ", len(u)=" + std::to_string(s.u.size()) +
                     ", len(z_hat)=" + std::to_string(s.z_hat.size()) + ", p=" + repr_number(s.p) +
                     ", P=" + std::to_string(s.P.rows()) + "x" + std::to_string(s.P.cols()) +
+                    (s.p_outputs.size() ? ", p_outputs=" + repr_vector(s.p_outputs) : "") +
                     (s.nominal_u.size() ? ", waiting for the adjoint trial" : "") + ")";
            })
       .def(py::pickle([](const PyState& s) { return state_getstate(s.get()); },
@@ -697,5 +778,7 @@ Delta_d,k ~ N(0, r_delta_d), n_k ~ N(0, r_n) white, seeded. Returns a list of Tr
   ilc::python::bind_families(m);
   ilc::python::bind_safety(m);
   ilc::python::bind_workflow(m);
+  // After the families (make_model_operator's overload) and the workflow (MapReport, its base).
+  ilc::python::bind_mimo(m);
   ilc::python::bind_app(m);
 }

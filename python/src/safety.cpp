@@ -23,21 +23,6 @@ py::object opt(const std::optional<double>& v) {
   return v ? py::object(py::float_(*v)) : py::object(py::none());
 }
 
-/// AxisState with the workspace of its updates and the one-thread guard.
-struct PyAxisState {
-  AxisState s;
-  AxisWorkspace workspace;
-  Vector measured, applied;
-  bool busy = false;
-
-  AxisState& get() {
-    if (busy)
-      throw std::runtime_error(
-          "the axis state is being updated in another thread; use one state per thread");
-    return s;
-  }
-};
-
 }  // namespace
 
 /// Pickle form of the library's flatten(): a list of (name, kind, rows, cols, values).

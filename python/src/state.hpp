@@ -14,8 +14,10 @@
 #include <pybind11/pybind11.h>
 
 #include <ilc/algorithms.hpp>
+#include <ilc/axis.hpp>
 #include <memory>
 #include <optional>
+#include <stdexcept>
 
 #include "convert.hpp"
 
@@ -55,6 +57,22 @@ class PyState {
   void detach(Vector& v, std::shared_ptr<Lease>& lease);
   LearningState s_;
   std::shared_ptr<Lease> lease_u_, lease_z_, lease_nu_, lease_nz_;
+};
+
+/// AxisState with the workspace of its updates and the one-thread guard (safety.cpp binds it;
+/// GroupLearner.split in mimo.cpp makes them).
+struct PyAxisState {
+  AxisState s;
+  AxisWorkspace workspace;
+  Vector measured, applied;
+  bool busy = false;
+
+  AxisState& get() {
+    if (busy)
+      throw std::runtime_error(
+          "the axis state is being updated in another thread; use one state per thread");
+    return s;
+  }
 };
 
 /// One between-trial step from Python: the signals are copied into the state's reused buffers

@@ -4,6 +4,7 @@ import os
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from conftest import REPO
@@ -15,6 +16,7 @@ EXAMPLES = REPO / "examples" / "python"
     ("01_paper_simulation.py", ["--quick"]),
     ("02_store_learning_curves.py", ["--quick"]),
     ("03_design_study.py", ["--quick"]),
+    ("04_coupled_axes.py", ["--quick"]),
 ])
 def test_example_runs_and_writes_its_figure(tmp_path, ilc_cli, script, args):
     import ilc
@@ -45,3 +47,25 @@ def test_the_paper_simulation_learns():
     assert traditional[-1].true_norm_2 < 0.1 * traditional[0].true_norm_2
     kappa = [r.report.kappa for r in adaptive]
     assert kappa[0] > 0.999 and all(a > b for a, b in zip(kappa, kappa[1:]))
+
+
+def test_the_coupled_axes_learn_as_a_group_and_not_one_by_one():
+    # The comparison example 04 prints, asserted (seeded): on the coupled plant the group is at
+    # the noise floor from trial 1 on, while decentralised learning is still at 2.5 times it
+    # after 11 trials; the group check at kappa = 1 shows rho = c = 0.8 for the decentralised
+    # design and 0 for the group.
+    sys.path.insert(0, str(EXAMPLES))
+    try:
+        import importlib
+        ex = importlib.import_module("04_coupled_axes")
+    finally:
+        sys.path.pop(0)
+    res = ex.run(200, 12)
+    siso, group = res["decentralised (SISO per axis)"], res["group (MIMO)"]
+    import ilc
+    floor = np.sqrt(ilc.paper.r_n * 200)
+    assert (group[0] > 20 * floor).all() and (group[1:] < 2 * floor).all()
+    assert (siso[-1] > 2.5 * group[-1]).all() and (siso[-1] > 4 * floor).all()
+    check = ex.check()
+    assert check["decentralised"].rho == pytest.approx(ex.COUPLING, abs=0.01)
+    assert check["group"].rho < 1e-9
