@@ -629,3 +629,33 @@ def test_the_group_docstrings_cite_the_paper(name, cites):
     doc = getattr(ilc, name).__doc__
     for c in cites:
         assert c in doc, (name, c)
+
+
+def test_group_update_releases_the_gil_and_refuses_a_state_in_use():
+    # As test_threads.py for one axis: the main thread keeps running during an update in another
+    # thread, and reading the state meanwhile raises instead of racing.
+    import threading
+
+    from test_threads import largest_gap_fraction
+    n = 100_000
+    g = ilc.paper.motor_model(1)
+    c = ilc.TransferFunction([0.5 * b for b in g.num], g.den)
+    G = ilc.TransferMatrix([[g, c], [c, g]])
+    w = ilc.paper.lq_weights()
+    alg = ilc.MimoKalmanIlc(ilc.make_mimo_lq(G, ilc.MimoLqWeights(zeta=w.zeta, H=[w.H], delta_g=w.delta_g), n))
+    learner = ilc.GroupLearner(alg, 2)
+    s = learner.initial_state()
+    y = np.sin(np.arange(2 * n) * 0.001)
+    assert largest_gap_fraction(lambda: learner.update(s, y), 4) < 0.5
+    done = threading.Event()
+    t = threading.Thread(target=lambda: ([learner.update(s, y) for _ in range(6)], done.set()))
+    refused = 0
+    t.start()
+    while not done.is_set():
+        try:
+            s.output
+        except RuntimeError as e:
+            assert str(e) == "the group state is being updated in another thread; use one state per thread"
+            refused += 1
+    t.join()
+    assert refused > 0 and s.learning.iteration == 10
