@@ -443,8 +443,9 @@ input, each a TransferFunction or a (num, den) pair.)doc")
       .def("validate", &MimoLqWeights::validate, py::arg("inputs"),
            "Raises ValueError naming the bad parameter (zeta, delta_g, the number of filters).")
       .def("__repr__", [](const MimoLqWeights& w) {
-        return "MimoLqWeights(zeta=" + repr_number(w.zeta) + ", H=" + std::to_string(w.H.size()) +
-               " filters, delta_g=" + repr_number(w.delta_g) + ")";
+        return "MimoLqWeights(zeta=" + repr_number(w.zeta) +
+               ", len(H)=" + std::to_string(w.H.size()) + ", delta_g=" + repr_number(w.delta_g) +
+               ")";
       });
 
   py::class_<MimoLqOperator, LqOperator, std::shared_ptr<MimoLqOperator>>(m, "MimoLqOperator",
@@ -978,7 +979,13 @@ eigenvalues and singular values of T(e^{iw})) with the per-output gains at which
       .def_readonly("kappa_norm_per_output", &MimoMapReport::kappa_norm_per_output,
                     "The K (m entries) of norm (Kalman family; empty otherwise).")
       .def_readonly("omega_rho", &MimoMapReport::omega_rho,
-                    "Frequency method: the w (rad/sample) of the supremum of rho.");
+                    "Frequency method: the w (rad/sample) of the supremum of rho.")
+      .def("__repr__", [](const MimoMapReport& r) {
+        return std::string("MimoMapReport(method='") + to_string(r.method) + "', map='" +
+               to_string(r.map) + "', rho=" + repr_number(r.rho) + ", norm=" + repr_number(r.norm) +
+               ", converges=" + (r.converges() ? "True" : "False") +
+               ", monotonic=" + (r.monotonic() ? "True" : "False") + ")";
+      });
 
   m.def(
       "lifted_mimo_trial_map",

@@ -596,6 +596,7 @@ def test_the_three_group_maps_are_their_formulas():
     # The lifted analysis: rho and norm of the block map over the corners of the gains.
     rep = ilc.analyse_mimo_trial_map(km, P, n, "lifted")
     assert isinstance(rep, ilc.MimoMapReport) and rep.method == "lifted"
+    assert repr(rep).startswith("MimoMapReport(method='lifted', map='input', rho=")
     corners = [np.array([a, b]) for a in (0.3, 0.9) for b in (0.3, 0.9)]
     Ts = [I - np.linalg.solve(S, np.diag(np.repeat(k, n)) @ (I + Pb @ M)) for k in corners]
     # (Eigenvalues of a non-normal map are sensitive: rho to 1e-7, the norm to 1e-9.)
