@@ -2,7 +2,8 @@
 """Figures of the robot experiment, drawn from its CSV files.
 
 usage: plot_experiment.py DIR [GROUP...]   (DIR holds iterations.csv, path.csv and designs.csv;
-                                            the PNGs go there; GROUP is fig5, fig6 or arm, default all)
+                                            the PNGs go there; GROUP is fig5, fig6, arm or mimo,
+                                            default all)
 
 fig5_kappa.png               kappa_k per motor of the adaptive ILC (the paper's Fig. 5), one row per
                              design: measured kappa_k (solid, small filled markers), the data-free
@@ -13,6 +14,10 @@ fig6_motor_error_DESIGN.png  |y_k|_inf and |y_k|_2 of the motor-side error per i
                              algorithms (Fig. 6): rows motors, columns exp 1 inf, exp 1 2, exp 2 inf,
                              exp 2 2; dotted: the fixed gain with only that motor learning
 arm_vs_motor_DESIGN.png      motor-side beside arm-side |.|_2 per iteration, and the wrist-centre path error
+mimo_motor_error_DESIGN.png  beyond the paper (issue 15): |y_k|_2 per motor (rows) and experiment
+                             (columns), decentralised adaptive and fixed-gain ILC against the same
+                             designs learning the three motors jointly on the identified 3 x 3 model,
+                             and the fixed gain with only that motor learning (dotted)
 """
 import csv
 import os
@@ -24,10 +29,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 MARKERS = {"adaptive": ("x", "C0"), "fixed_gain": ("o", "C1"), "traditional": ("D", "C2"),
-           "adaptive_large_rdd": ("+", "C3"), "fixed_gain_alone": ("o", "C1")}
+           "adaptive_large_rdd": ("+", "C3"), "fixed_gain_alone": ("o", "C1"),
+           "adaptive_mimo": ("s", "C4"), "fixed_gain_mimo": ("v", "C5")}
 LABELS = {"adaptive": "adaptive", "fixed_gain": "Kalman ILC, fixed kappa",
           "traditional": "traditional (14)", "adaptive_large_rdd": "adaptive, too large r_Delta_d",
-          "fixed_gain_alone": "fixed kappa, this motor learning alone"}
+          "fixed_gain_alone": "fixed kappa, this motor learning alone",
+          "adaptive_mimo": "adaptive, 3 motors jointly (3 x 3 model)",
+          "fixed_gain_mimo": "fixed kappa, 3 motors jointly (3 x 3 model)"}
 MOTOR_STYLE = {1: ("C0", "o"), 2: ("C1", "s"), 3: ("C2", "^")}
 DODGE = 0.15  # k offset between the motors in Fig. 5
 
@@ -160,6 +168,34 @@ def arm(out, rows, paths, d, exps):
     plt.close(fig)
 
 
+def mimo(out, rows, d, exps):
+    """|y_k|_2 per motor: decentralised against joint (MIMO) learning, beyond the paper."""
+    algs = ("adaptive", "adaptive_mimo", "fixed_gain", "fixed_gain_mimo", "fixed_gain_alone")
+    if not any(r["algorithm"] in ("adaptive_mimo", "fixed_gain_mimo") and r["design"] == d for r in rows):
+        return
+    fig, axes = plt.subplots(3, len(exps), figsize=(5.5 * len(exps), 9), squeeze=False)
+    for j, e in enumerate(exps):
+        for m in (1, 2, 3):
+            ax = axes[m - 1][j]
+            for alg in algs:
+                k, v = series(rows, d, e, alg, m, "motor_2")
+                if not k:
+                    continue
+                mk, col = MARKERS[alg]
+                style = ":" if alg == "fixed_gain_alone" else "--" if alg.endswith("_mimo") else "-"
+                ax.semilogy(k, v, style + mk, color=col, label=LABELS[alg], markersize=4,
+                            mfc="none" if alg == "fixed_gain_alone" else col)
+            ax.set_title(f"{e}, motor {m}: |y|_2", fontsize=9)
+            ax.grid(True, which="both", alpha=0.3)
+            if m == 3:
+                ax.set_xlabel("iteration k")
+    axes[0][0].legend(fontsize=7)
+    fig.suptitle(f"Decentralised against joint (3 x 3) learning, {d} design: beyond the paper")
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, f"mimo_motor_error_{d}.png"), dpi=100)
+    plt.close(fig)
+
+
 def main(out, groups):
     rows = read(os.path.join(out, "iterations.csv"))
     paths = read(os.path.join(out, "path.csv"))
@@ -176,9 +212,11 @@ def main(out, groups):
             fig6(out, rows, d, exps)
         if "arm" in groups:
             arm(out, rows, paths, d, exps)
+        if "mimo" in groups:
+            mimo(out, rows, d, exps)
 
 
 if __name__ == "__main__":
-    if len(sys.argv) < 2 or any(g not in ("fig5", "fig6", "arm") for g in sys.argv[2:]):
+    if len(sys.argv) < 2 or any(g not in ("fig5", "fig6", "arm", "mimo") for g in sys.argv[2:]):
         sys.exit(__doc__)
-    main(sys.argv[1], set(sys.argv[2:]) or {"fig5", "fig6", "arm"})
+    main(sys.argv[1], set(sys.argv[2:]) or {"fig5", "fig6", "arm", "mimo"})

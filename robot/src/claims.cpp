@@ -561,6 +561,43 @@ Claim claim_check_predicts_divergence(const DesignView& v) {
   return c;
 }
 
+Claim claim_mimo_lowers_coupling_floor(const DesignView& v) {
+  Claim c{"beyond the paper (issue 15)",
+          "Learning the three motors jointly on the identified 3 x 3 model lowers the floor the "
+          "decentralised adaptive ILC reaches on the coupled axes 2 and 3.",
+          "", ""};
+  if (missing(v, {"adaptive", "adaptive_mimo"}, c)) return c;
+  std::ostringstream obs;
+  int falls = 0, rises = 0, total = 0;
+  for (const auto& e : v.experiments()) {
+    for (int m = 2; m <= 3; ++m) {
+      const auto yd = v.series(e, "adaptive", m, &IterationRecord::motor_2);
+      const auto ym = v.series(e, "adaptive_mimo", m, &IterationRecord::motor_2);
+      if (yd.empty() || ym.empty()) continue;
+      const double ratio = ym.back() / yd.back();
+      ++total;
+      falls += ratio < kMimoFloorFalls;
+      rises += ratio > 1.0 / kMimoFloorFalls;
+      obs << e << " m" << m << ": " << fixed(yd.back(), 4) << " -> " << fixed(ym.back(), 4) << " (x"
+          << fixed(ratio, 2);
+      const auto ya = v.series(e, "fixed_gain_alone", m, &IterationRecord::motor_2);
+      if (!ya.empty()) obs << "; alone " << fixed(ya.back(), 4);
+      obs << "); ";
+    }
+  }
+  if (total == 0) {
+    c.observed = "not evaluated: no records of motors 2 and 3.";
+    c.verdict = "not evaluable";
+    return c;
+  }
+  obs << "final |y|_2 decentralised -> MIMO: below x" << kMimoFloorFalls << " on " << falls
+      << " of " << total << ", above x" << fixed(1.0 / kMimoFloorFalls, 2) << " on " << rises
+      << ".";
+  c.observed = obs.str();
+  c.verdict = verdict_of(falls, total);
+  return c;
+}
+
 std::vector<Claim> evaluate_claims(const ComparisonResult& result, const std::string& design) {
   const DesignView v(result, design);
   return {claim_adaptive_transient(v),      claim_fixed_gain_not_robust(v),

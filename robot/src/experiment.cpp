@@ -7,7 +7,10 @@
 #include <ilc/analysis.hpp>
 #include <ilc/butterworth.hpp>
 #include <ilc/design.hpp>
+#include <ilc/excitation.hpp>
 #include <ilc/lq.hpp>
+#include <ilc/mimo_algorithms.hpp>
+#include <ilc/mimo_lq.hpp>
 #include <ilc/noise.hpp>
 #include <ilc/operators.hpp>
 #include <ilc/paper.hpp>
@@ -69,18 +72,27 @@ const AxisDesign& DesignValues::axis(const std::string& experiment, int motor) c
                           std::to_string(motor));
 }
 
+double DesignValues::group_r_delta_d(const std::string& experiment) const {
+  double sum = 0.0;
+  for (int m = 1; m <= kAxes; ++m) sum += axis(experiment, m).r_delta_d;
+  return sum / kAxes;
+}
+
 std::vector<Algorithm> all_algorithms() {
-  return {Algorithm::adaptive, Algorithm::fixed_gain, Algorithm::traditional,
-          Algorithm::adaptive_large_r_delta_d, Algorithm::fixed_gain_alone};
+  return {Algorithm::adaptive,         Algorithm::fixed_gain,
+          Algorithm::traditional,      Algorithm::adaptive_large_r_delta_d,
+          Algorithm::fixed_gain_alone, Algorithm::adaptive_mimo,
+          Algorithm::fixed_gain_mimo};
 }
 
 Algorithm algorithm_from_name(const std::string& name) {
   for (Algorithm a : all_algorithms()) {
     if (algorithm_name(a) == name) return a;
   }
-  throw InvalidArgument("algorithm '" + name +
-                        "' unknown: expected adaptive, fixed_gain, traditional, adaptive_large_rdd "
-                        "or fixed_gain_alone");
+  throw InvalidArgument(
+      "algorithm '" + name +
+      "' unknown: expected adaptive, fixed_gain, traditional, adaptive_large_rdd, "
+      "fixed_gain_alone, adaptive_mimo or fixed_gain_mimo");
 }
 
 std::vector<ExperimentCase> paper_experiments() {
@@ -99,6 +111,10 @@ std::string algorithm_name(Algorithm a) {
       return "adaptive_large_rdd";
     case Algorithm::fixed_gain_alone:
       return "fixed_gain_alone";
+    case Algorithm::adaptive_mimo:
+      return "adaptive_mimo";
+    case Algorithm::fixed_gain_mimo:
+      return "fixed_gain_mimo";
   }
   return "unknown";
 }
@@ -120,8 +136,16 @@ std::uint64_t seed_for(std::uint64_t seed, int experiment, int trial) {
 constexpr int kNoiseTrialSeeds = 3000;
 constexpr int kIdentificationNoiseSeeds = 1000;
 constexpr int kIdentificationInputSeeds = 2000;
-constexpr int kTrueLoopNoiseSeed = 4000;   // every true-loop trial of an experiment: one seed
-constexpr int kTrueLoopInputSeeds = 5000;  // + 100 motor + trial
+constexpr int kTrueLoopNoiseSeed = 4000;         // every true-loop trial of an experiment: one seed
+constexpr int kTrueLoopInputSeeds = 5000;        // + 100 motor + trial
+constexpr int kGroupIdentificationSeed = 6000;   // the 3 x 3 identification trial: noise, ...
+constexpr int kGroupInputSeed = 6001;            // ... its excitation
+constexpr int kGroupValidationSeed = 6002;       // the validation trial: noise, ...
+constexpr int kGroupValidationInputSeed = 6003;  // ... its excitation
+
+bool is_mimo(Algorithm a) {
+  return a == Algorithm::adaptive_mimo || a == Algorithm::fixed_gain_mimo;
+}
 
 // Everything one experiment needs, shared read-only by the runs once built.
 struct Prepared {
@@ -134,6 +158,7 @@ struct Prepared {
   std::vector<IdentifiedModel> models;
   std::array<NoiseEstimate, kAxes> noise{};  ///< from repeated trials (procedure design only)
   std::vector<TrueLoop> true_loops;          ///< per motor
+  std::optional<IdentifiedGroup> group;      ///< the 3 x 3 model
 };
 
 struct Progress {
@@ -153,6 +178,104 @@ struct Progress {
 };
 
 double norm_inf(const Vector& v) { return v.size() ? v.cwiseAbs().maxCoeff() : 0.0; }
+
+// The excitation of all three motors at once: ilc::excitation_group's steps (the same random
+// hold lengths on every motor, levels orthogonal between the motors and to the constant), peak
+// `amplitude`, `rest` zero samples at both ends as the SISO trials have (zeros change neither
+// the orthogonality nor the zero mean). The holds are h .. 2h samples with h chosen so that the
+// mean hold 1.5 h is that of the SISO steps, (min_hold + max_hold) / 2.
+Matrix group_excitation(const IdentificationSettings& id, std::uint64_t seed) {
+  const int h = std::max(1, static_cast<int>(std::ceil((id.min_hold + id.max_hold) / 3.0)));
+  ExcitationOptions e;
+  e.samples = id.samples - 2 * static_cast<Eigen::Index>(id.rest);
+  e.amplitude = id.amplitude;
+  e.kind = ExcitationKind::steps;
+  e.band = 1.0 / (static_cast<double>(h) - 0.5);  // ceil(1 / band) = h exactly
+  e.seed = seed;
+  Matrix u = Matrix::Zero(id.samples, kAxes);
+  u.middleRows(id.rest, e.samples) = excitation_group(e, kAxes);
+  return u;
+}
+
+Matrix measured_matrix(const TrialOutput& out) {
+  Matrix y(out.measured[0].size(), kAxes);
+  for (int i = 0; i < kAxes; ++i) y.col(i) = out.measured[static_cast<std::size_t>(i)];
+  return y;
+}
+
+TrialOutput run_group_trial(ArmSimulator& sim, const MotorReference& ref, const Matrix& u,
+                            std::uint64_t seed) {
+  std::array<Vector, kAxes> us;
+  for (int i = 0; i < kAxes; ++i) us[static_cast<std::size_t>(i)] = u.col(i);
+  return sim.run(ref, us, seed);
+}
+
+// 100 (1 - |y - y_hat| / |y - mean y|) per column.
+std::array<double, kAxes> fit_percent(const Matrix& y, const Matrix& y_hat) {
+  std::array<double, kAxes> out{};
+  for (int i = 0; i < kAxes; ++i) {
+    const Vector c = y.col(i).array() - y.col(i).mean();
+    out[static_cast<std::size_t>(i)] = 100.0 * (1.0 - (y.col(i) - y_hat.col(i)).norm() / c.norm());
+  }
+  return out;
+}
+
+std::array<double, kAxes> rms_error(const Matrix& y, const Matrix& y_hat) {
+  std::array<double, kAxes> out{};
+  for (int i = 0; i < kAxes; ++i) {
+    out[static_cast<std::size_t>(i)] =
+        std::sqrt((y.col(i) - y_hat.col(i)).squaredNorm() / static_cast<double>(y.rows()));
+  }
+  return out;
+}
+
+Matrix simulate(const TransferMatrix& G, const Matrix& u) {
+  const Eigen::Index n = u.rows();
+  const Vector stacked_u = Eigen::Map<const Vector>(u.data(), u.size());
+  const Vector y = G.filter(stacked_u, n);
+  return stacked(y, n);
+}
+
+IdentifiedGroup identify_group(ArmSimulator& sim, const MotorReference& hold,
+                               const IdentificationSettings& id, std::uint64_t seed, int index,
+                               const std::vector<IdentifiedModel>& siso) {
+  const Matrix u = group_excitation(id, seed_for(seed, index, kGroupInputSeed));
+  const Matrix y = measured_matrix(
+      run_group_trial(sim, hold, u, seed_for(seed, index, kGroupIdentificationSeed)));
+  IdentifiedGroup g{"",
+                    identify_mimo_arx(u, y, MimoArxOrders::uniform(ArxOrders{1, 1, 1})),
+                    Eigen::Matrix3d::Zero(),
+                    u,
+                    y,
+                    Matrix(),
+                    Matrix(),
+                    {},
+                    {},
+                    {},
+                    {}};
+  const TransferMatrix& G = g.fit.model;
+  // Peak gains over a grid on [0, pi].
+  Eigen::Matrix3d peak = Eigen::Matrix3d::Zero();
+  for (int w = 0; w < kPeakGrid; ++w) {
+    const double omega = std::numbers::pi * w / (kPeakGrid - 1);
+    peak = peak.cwiseMax(G.frequency_response(omega).cwiseAbs());
+  }
+  for (int i = 0; i < kAxes; ++i) g.peak_ratio.row(i) = peak.row(i) / peak(i, i);
+
+  g.validation_u = group_excitation(id, seed_for(seed, index, kGroupValidationInputSeed));
+  g.validation_y = measured_matrix(
+      run_group_trial(sim, hold, g.validation_u, seed_for(seed, index, kGroupValidationSeed)));
+  std::vector<TransferFunction> diag;
+  for (const IdentifiedModel& m : siso) diag.push_back(m.model.transfer_function());
+  const TransferMatrix D = TransferMatrix::diagonal(diag);
+  g.mimo_fit = fit_percent(g.validation_y, simulate(G, g.validation_u));
+  g.siso_fit = fit_percent(g.validation_y, simulate(D, g.validation_u));
+  g.mimo_prediction_rms =
+      rms_error(g.validation_y, one_step_prediction(G, g.validation_u, g.validation_y));
+  g.siso_prediction_rms =
+      rms_error(g.validation_y, one_step_prediction(D, g.validation_u, g.validation_y));
+  return g;
+}
 
 // One experiment: reference, initial state, identification trials and, when `noise_trials` > 0,
 // repeated trials with u = 0 for the trial-to-trial variance r_n (Algorithm 1, step 2).
@@ -218,6 +341,13 @@ Prepared prepare(const RobotModel& robot, const ExperimentCase& spec, int index,
     p.design_model[ii] = (options.paper_models ? m.paper : m.model).transfer_function();
     progress.tick(spec.name + " identification motor " + std::to_string(i + 1));
   }
+
+  // The 3 x 3 model (issue 15): all three motors excited at once, on the same hold reference,
+  // with the SISO identification's amplitude, length and rest, then a validation trial.
+  p.group = identify_group(sim, hold, id, options.seed, index, p.models);
+  p.group->experiment = spec.name;
+  progress.tick(spec.name + " identification of the 3 x 3 model");
+  progress.tick(spec.name + " validation of the 3 x 3 model");
 
   // The trial-to-trial variance: the path's reference with u = 0, repeated with fresh noise.
   if (noise_trials > 0) {
@@ -347,6 +477,8 @@ KalmanOptions kalman_for(Algorithm a, const DesignValues& d, const AxisDesign& a
       k.r_delta_d = d.large_r_delta_d_factor * ax.r_delta_d;
       break;
     case Algorithm::traditional:
+    case Algorithm::adaptive_mimo:  // make_group_algorithm
+    case Algorithm::fixed_gain_mimo:
       break;
   }
   return k;
@@ -362,8 +494,14 @@ std::string run_signature(Algorithm a, int alone, const Prepared& p, const Desig
     return s.str();
   }
   s << d.zeta << ' ' << d.filter_order << ' ' << d.cutoff << ' ' << d.delta_g << ' ' << d.p0;
-  if (a == Algorithm::fixed_gain || a == Algorithm::fixed_gain_alone) {
+  if (a == Algorithm::fixed_gain || a == Algorithm::fixed_gain_alone ||
+      a == Algorithm::fixed_gain_mimo) {
     s << ' ' << d.kappa;  // the fixed rule uses neither r_n nor r_Delta_d (p stays p0)
+    return s.str();
+  }
+  if (a == Algorithm::adaptive_mimo) {
+    for (int m = 1; m <= kAxes; ++m) s << ' ' << d.axis(p.spec.name, m).r_n;
+    s << ' ' << d.group_r_delta_d(p.spec.name);
     return s.str();
   }
   for (int m = 1; m <= kAxes; ++m) {
@@ -396,19 +534,52 @@ struct RunOutput {
   std::vector<PathRecord> paths;
 };
 
+// The three motors as one group: MimoKalmanIlc with one gain per motor on the 3 x 3 model's
+// structured LQ design, the design's zeta, H, Delta_G, p0, fixed kappa and each motor's r_n; one
+// r_Delta_d for the group (DesignValues::group_r_delta_d).
+std::unique_ptr<MimoKalmanIlc> make_group_algorithm(Algorithm a, const Prepared& p,
+                                                    const DesignValues& d) {
+  MimoLqWeights w;
+  w.zeta = d.zeta;
+  w.H = {butterworth(d.filter_order, d.cutoff)};
+  w.delta_g = d.delta_g;
+  MimoLqOperatorPtr lq =
+      make_mimo_lq(p.group->fit.model, w, p.reference.samples(), Backend::structured);
+  MimoKalmanOptions k;
+  k.rule = a == Algorithm::adaptive_mimo ? GainRule::adaptive : GainRule::fixed;
+  k.gain = GainStructure::per_output;
+  k.p0 = d.p0;
+  k.r_n.clear();
+  for (int m = 1; m <= kAxes; ++m) k.r_n.push_back(d.axis(p.spec.name, m).r_n);
+  k.r_delta_d = d.group_r_delta_d(p.spec.name);
+  k.kappa = d.kappa;
+  return std::make_unique<MimoKalmanIlc>(std::move(lq), std::move(k));
+}
+
 // One run of K trials; `alone` in 0..2 lets only that motor learn (its records only).
 RunOutput run_one(const RobotModel& robot, const Prepared& p, int index, Algorithm a, int alone,
                   const DesignValues& d, const ExperimentOptions& options, const ServoDesign& servo,
                   const EncoderSpec& encoder, Progress& progress) {
   ArmSimulator sim(robot, servo, encoder);
   sim.set_initial_pose(p.q0);
+  const bool group = is_mimo(a);
+  const Eigen::Index n = p.reference.samples();
   std::array<std::unique_ptr<LearningAlgorithm>, kAxes> algs;
   std::array<LearningState, kAxes> states;
   std::array<StepWorkspace, kAxes> work;  // reused by every step of the run
-  for (int i = 0; i < kAxes; ++i) {
-    const auto ii = static_cast<std::size_t>(i);
-    algs[ii] = make_algorithm(a, p, d, i);
-    states[ii] = algs[ii]->initial_state();
+  std::unique_ptr<MimoKalmanIlc> group_alg;
+  LearningState group_state;
+  StepWorkspace group_work;
+  Vector stacked_y(kAxes * n);
+  if (group) {
+    group_alg = make_group_algorithm(a, p, d);
+    group_state = group_alg->initial_state();
+  } else {
+    for (int i = 0; i < kAxes; ++i) {
+      const auto ii = static_cast<std::size_t>(i);
+      algs[ii] = make_algorithm(a, p, d, i);
+      states[ii] = algs[ii]->initial_state();
+    }
   }
   const std::string name = algorithm_name(a);
   const double nan = std::numeric_limits<double>::quiet_NaN();
@@ -416,14 +587,32 @@ RunOutput run_one(const RobotModel& robot, const Prepared& p, int index, Algorit
   for (int k = 0; k < options.iterations; ++k) {
     std::array<Vector, kAxes> u;
     for (int i = 0; i < kAxes; ++i) {
-      if (alone < 0 || alone == i)
+      if (group) {
+        u[static_cast<std::size_t>(i)] = group_state.u.segment(i * n, n);
+      } else if (alone < 0 || alone == i) {
         u[static_cast<std::size_t>(i)] = states[static_cast<std::size_t>(i)].u;
+      }
     }
     const TrialOutput trial = sim.run(p.reference, u, seed_for(options.seed, index, k));
+    TrialReport group_rep;
+    if (group) {
+      for (int i = 0; i < kAxes; ++i)
+        stacked_y.segment(i * n, n) = trial.measured[static_cast<std::size_t>(i)];
+      group_rep = group_alg->step(group_state, stacked_y, nullptr, group_work);
+    }
     for (int i = 0; i < kAxes; ++i) {
       if (alone >= 0 && alone != i) continue;
       const auto ii = static_cast<std::size_t>(i);
-      const TrialReport rep = algs[ii]->step(states[ii], trial.measured[ii], nullptr, work[ii]);
+      TrialReport rep;
+      if (group) {
+        rep.kappa = group_rep.kappa_outputs[i];
+        if (group_rep.p_outputs.size()) rep.p = group_rep.p_outputs[i];
+        if (group_rep.r_delta_outputs.size()) rep.r_delta = group_rep.r_delta_outputs[i];
+        rep.norm_inf = norm_inf(trial.measured[ii]);
+        rep.norm_2 = trial.measured[ii].norm();
+      } else {
+        rep = algs[ii]->step(states[ii], trial.measured[ii], nullptr, work[ii]);
+      }
       IterationRecord r;
       r.design = d.name;
       r.experiment = p.spec.name;
@@ -529,6 +718,52 @@ TrialMap check_map(const std::string& algorithm, const DesignValues& design, con
   return k;
 }
 
+Matrix one_step_prediction(const TransferMatrix& G, const Matrix& u, const Matrix& y) {
+  const Eigen::Index n = u.rows();
+  if (y.rows() != n || u.cols() != G.inputs() || y.cols() != G.outputs()) {
+    throw InvalidArgument("one-step prediction: u is " + std::to_string(u.rows()) + " x " +
+                          std::to_string(u.cols()) + " and y " + std::to_string(y.rows()) + " x " +
+                          std::to_string(y.cols()) + ", expected n x " +
+                          std::to_string(G.inputs()) + " and n x " + std::to_string(G.outputs()));
+  }
+  Matrix y_hat = y;
+  for (int i = 0; i < G.outputs(); ++i) {
+    const std::vector<double>* den = nullptr;
+    std::vector<int> inputs;
+    for (int j = 0; j < G.inputs(); ++j) {
+      const TransferFunction& g = G(i, j);
+      if (std::all_of(g.num().begin(), g.num().end(), [](double c) { return c == 0.0; })) continue;
+      if (g.num()[0] != 0.0) {
+        throw InvalidArgument("one-step prediction: G(" + std::to_string(i) + ", " +
+                              std::to_string(j) + ") has a direct feedthrough " +
+                              format_value(g.num()[0]) + ", expected 0");
+      }
+      if (g.den()[0] != 1.0 || (den && *den != g.den())) {
+        throw InvalidArgument("one-step prediction: row " + std::to_string(i) +
+                              " has different or non-monic denominators, expected one monic A_i "
+                              "per output (ARX)");
+      }
+      den = &g.den();
+      inputs.push_back(j);
+    }
+    if (!den) continue;  // no input reaches this output: y_hat = y
+    std::size_t order = den->size() - 1;
+    for (int j : inputs) order = std::max(order, G(i, j).num().size() - 1);
+    for (Eigen::Index t = static_cast<Eigen::Index>(order); t < n; ++t) {
+      double v = 0.0;
+      for (std::size_t l = 1; l < den->size(); ++l)
+        v -= (*den)[l] * y(t - static_cast<Eigen::Index>(l), i);
+      for (int j : inputs) {
+        const std::vector<double>& b = G(i, j).num();
+        for (std::size_t l = 1; l < b.size(); ++l)
+          v += b[l] * u(t - static_cast<Eigen::Index>(l), j);
+      }
+      y_hat(t, i) = v;
+    }
+  }
+  return y_hat;
+}
+
 ComparisonResult run_comparison(const ExperimentOptions& options) {
   options.validate();
   const auto start = std::chrono::steady_clock::now();
@@ -560,7 +795,7 @@ ComparisonResult run_comparison(const ExperimentOptions& options) {
   const int noise_trials = measure_noise ? options.noise_trials : 0;
   Progress progress;
   progress.sink = options.progress;
-  progress.total = ncases * (kAxes + noise_trials + 1 + kAxes * options.true_loop.trials);
+  progress.total = ncases * (kAxes + 2 + noise_trials + 1 + kAxes * options.true_loop.trials);
 
   std::vector<Prepared> prepared(cases.size());
   parallel_for(
@@ -621,6 +856,7 @@ ComparisonResult run_comparison(const ExperimentOptions& options) {
   for (const Prepared& p : prepared) {
     result.cases.push_back(p.info);
     result.models.insert(result.models.end(), p.models.begin(), p.models.end());
+    result.groups.push_back(*p.group);
     result.true_loops.insert(result.true_loops.end(), p.true_loops.begin(), p.true_loops.end());
   }
   result.checks = run_checks(result, prepared);

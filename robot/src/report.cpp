@@ -98,7 +98,25 @@ void write_csv(const ComparisonResult& r, const std::filesystem::path& dir) {
         << format_value(kappa_infinity(a.r_n, a.r_delta_d)) << ',' << a.noise_degrees << '\n';
     }
   }
-  if (!f || !p || !m || !d)
+  // The 3 x 3 models (issue 15): one row per experiment, output and input.
+  std::ofstream g(dir / "group_models.csv");
+  g << "experiment,output_motor,input_motor,a,b,peak_ratio,fit_percent,prediction_fit_percent,"
+       "validation_fit_mimo,validation_fit_siso,prediction_rms_mimo,prediction_rms_siso\n";
+  for (const auto& x : r.groups) {
+    for (int i = 0; i < 3; ++i) {
+      const auto ii = static_cast<std::size_t>(i);
+      const TransferMatrix& G = x.fit.model;
+      for (int j = 0; j < 3; ++j) {
+        g << x.experiment << ',' << i + 1 << ',' << j + 1 << ',' << format_value(G(i, j).den()[1])
+          << ',' << format_value(G(i, j).num()[1]) << ',' << format_value(x.peak_ratio(i, j)) << ','
+          << format_value(x.fit.fit_percent[i]) << ','
+          << format_value(x.fit.prediction_fit_percent[i]) << ',' << format_value(x.mimo_fit[ii])
+          << ',' << format_value(x.siso_fit[ii]) << ',' << format_value(x.mimo_prediction_rms[ii])
+          << ',' << format_value(x.siso_prediction_rms[ii]) << '\n';
+      }
+    }
+  }
+  if (!f || !p || !m || !d || !g)
     throw std::runtime_error("cannot write the CSV files in " + dir.string());
 }
 
@@ -208,6 +226,29 @@ void write_json(const ComparisonResult& r, const ClaimsByDesign& claims,
       << ", \"paper_a\": " << json_num(m.paper.a) << ", \"paper_b\": " << json_num(m.paper.b) << "}"
       << (i + 1 < r.models.size() ? "," : "") << "\n";
   }
+  f << "  ],\n  \"group_models\": [\n";
+  for (std::size_t g = 0; g < r.groups.size(); ++g) {
+    const IdentifiedGroup& x = r.groups[g];
+    auto three = [](const std::array<double, 3>& a) {
+      std::ostringstream s;
+      s << '[' << json_num(a[0]) << ", " << json_num(a[1]) << ", " << json_num(a[2]) << ']';
+      return s.str();
+    };
+    f << "    {\"experiment\": " << json_str(x.experiment) << ", \"rows\": [";
+    for (int i = 0; i < 3; ++i) {
+      const TransferMatrix& G = x.fit.model;
+      f << (i ? ", " : "") << "{\"a\": " << json_num(G(i, 0).den()[1]) << ", \"b\": ["
+        << json_num(G(i, 0).num()[1]) << ", " << json_num(G(i, 1).num()[1]) << ", "
+        << json_num(G(i, 2).num()[1]) << "], \"peak_ratio\": [" << json_num(x.peak_ratio(i, 0))
+        << ", " << json_num(x.peak_ratio(i, 1)) << ", " << json_num(x.peak_ratio(i, 2))
+        << "], \"fit_percent\": " << json_num(x.fit.fit_percent[i]) << "}";
+    }
+    f << "], \"validation_fit_mimo\": " << three(x.mimo_fit)
+      << ", \"validation_fit_siso\": " << three(x.siso_fit)
+      << ", \"prediction_rms_mimo\": " << three(x.mimo_prediction_rms)
+      << ", \"prediction_rms_siso\": " << three(x.siso_prediction_rms) << "}"
+      << (g + 1 < r.groups.size() ? "," : "") << "\n";
+  }
   f << "  ],\n  \"true_loops\": [\n";
   for (std::size_t i = 0; i < r.true_loops.size(); ++i) {
     const TrueLoop& t = r.true_loops[i];
@@ -287,7 +328,7 @@ std::string run_plots(const std::filesystem::path& dir) {
            "was configured. "
            "Run `python3 plot_experiment.py .` here with matplotlib and numpy installed.";
   }
-  const std::vector<std::string> groups = {"fig5 fig6", "arm"};
+  const std::vector<std::string> groups = {"fig5 fig6", "arm mimo"};
   std::vector<int> rc(groups.size(), 0);
   parallel_for(groups.size(), [&](std::size_t g) {
     const std::string log = (dir / ("plot" + std::to_string(g + 1) + ".log")).string();
@@ -594,6 +635,86 @@ void write_check(std::ofstream& f, const ComparisonResult& r,
   f << "```\n\n";
 }
 
+// Issue 15, beyond the paper: the 3 x 3 models and the MIMO runs beside the decentralised ones.
+void write_mimo(std::ofstream& f, const ComparisonResult& r) {
+  f << "## Beyond the paper: the three motors learned jointly (issue 15)\n\n"
+       "The paper learns each joint separately; this section does not reproduce anything of it. "
+       "At each start pose the 3 x 3 motor-side model is identified from one trial with all "
+       "three motors excited at once (ilc::excitation_group, steps with levels orthogonal "
+       "between the motors, the SISO trial's amplitude, length and rest), by "
+       "ilc::identify_mimo_arx with the SISO orders (na = nb = nk = 1 on every pair): "
+       "y_i(t) = -a_i y_i(t-1) + sum_j b_ij u_j(t-1). Each row shares output i's pole, so "
+       "|G_ij| / |G_ii| = |b_ij / b_ii| at every frequency (the peak ratio below). A second "
+       "trial with another such excitation validates the fit beside diag(G_ii) of the SISO "
+       "identification (one motor at a time).\n\n";
+  f << "| experiment | output motor | a_i | b_i1 | b_i2 | b_i3 | peak \\|G_ij\\| / \\|G_ii\\| "
+       "(j = 1, 2, 3) | fit % (identification) | validation fit %: 3 x 3 / SISO | one-step "
+       "prediction rms: 3 x 3 / SISO (rad) |\n|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const auto& g : r.groups) {
+    const TransferMatrix& G = g.fit.model;
+    for (int i = 0; i < 3; ++i) {
+      const auto ii = static_cast<std::size_t>(i);
+      f << "| " << g.experiment << " | " << i + 1 << " | " << fixed(G(i, 0).den()[1], 4);
+      for (int j = 0; j < 3; ++j) f << " | " << num(G(i, j).num()[1], 3);
+      f << " | " << fixed(g.peak_ratio(i, 0), 3) << ", " << fixed(g.peak_ratio(i, 1), 3) << ", "
+        << fixed(g.peak_ratio(i, 2), 3) << " | " << fixed(g.fit.fit_percent[i], 1) << " | "
+        << fixed(g.mimo_fit[ii], 1) << " / " << fixed(g.siso_fit[ii], 1) << " | "
+        << num(g.mimo_prediction_rms[ii], 3) << " / " << num(g.siso_prediction_rms[ii], 3)
+        << " |\n";
+    }
+  }
+  f << "\nThe MIMO runs: ilc::MimoKalmanIlc with one gain kappa_k^i per motor (per_output) on "
+       "ilc::make_mimo_lq of the 3 x 3 model (structured backend), with the design's zeta, H, "
+       "Delta_G, p0 and fixed kappa and each motor's r_n; adaptive_mimo uses the adaptive rule, "
+       "fixed_gain_mimo the fixed one. The library keeps one r_Delta_d for a group, so the MIMO "
+       "runs use the mean of the three motors' r_Delta_d of the design (the same value in the "
+       "paper design):";
+  for (const auto& d : r.designs) {
+    for (const auto& c : r.cases) {
+      f << " " << d.name << " " << c.name << " " << num(d.group_r_delta_d(c.name), 3)
+        << " (kappa_inf "
+        << fixed(kappa_infinity(d.axis(c.name, 1).r_n, d.group_r_delta_d(c.name)), 3) << ", "
+        << fixed(kappa_infinity(d.axis(c.name, 2).r_n, d.group_r_delta_d(c.name)), 3) << ", "
+        << fixed(kappa_infinity(d.axis(c.name, 3).r_n, d.group_r_delta_d(c.name)), 3) << ");";
+    }
+  }
+  f << " Every run has the same trials, reference and encoder-noise seeds as the decentralised "
+       "runs.\n\n";
+  const int K = r.options.iterations;
+  f << "Final errors (k = " << K - 1
+    << ") per motor, |y|_2 / |y|_inf (motor rad); \"alone\": the fixed gain with only that "
+       "motor learning (the finding's reference; no adaptive run alone is made):\n\n"
+       "| design | experiment | motor | adaptive (decentralised) | adaptive_mimo | fixed_gain "
+       "(decentralised) | fixed_gain_mimo | fixed_gain_alone "
+       "|\n|---|---|---|---|---|---|---|---|\n";
+  auto runs = by_run(r);
+  for (const auto& d : r.designs) {
+    for (const auto& c : r.cases) {
+      for (int m = 1; m <= 3; ++m) {
+        f << "| " << d.name << " | " << c.name << " | " << m;
+        for (const char* a :
+             {"adaptive", "adaptive_mimo", "fixed_gain", "fixed_gain_mimo", "fixed_gain_alone"}) {
+          auto it = runs.find({d.name, c.name, a, m});
+          if (it == runs.end() || it->second.empty()) {
+            f << " | not run";
+            continue;
+          }
+          f << " | " << fixed(it->second.back()->motor_2, 4) << " / "
+            << fixed(it->second.back()->motor_inf, 5);
+        }
+        f << " |\n";
+      }
+    }
+  }
+  f << "\n| design | the question | the simulation shows | verdict |\n|---|---|---|---|\n";
+  for (const auto& d : r.designs) {
+    const Claim c = claim_mimo_lowers_coupling_floor(DesignView(r, d.name));
+    f << "| " << d.name << " | " << cell(c.claim) << " | " << cell(c.observed) << " | **"
+      << c.verdict << "** |\n";
+  }
+  f << "\n";
+}
+
 void write_markdown(const ComparisonResult& r, const ClaimsByDesign& claims,
                     const std::string& figures, const std::vector<std::string>& check_commands,
                     const std::filesystem::path& dir) {
@@ -692,6 +813,7 @@ void write_markdown(const ComparisonResult& r, const ClaimsByDesign& claims,
   f << "\n";
   write_changes(f, r, claims);
   write_check(f, r, check_commands);
+  if (!r.groups.empty()) write_mimo(f, r);
 
   f << "## Where the simulation differs from the paper's experiment\n\n"
        "- The servo: the P position loop runs at the ILC sample time but the PI velocity loop "
@@ -775,13 +897,19 @@ void write_markdown(const ComparisonResult& r, const ClaimsByDesign& claims,
   for (const auto& d : r.designs) {
     image("arm_vs_motor_" + d.name + ".png", "arm side beside motor side, " + d.name + " design");
   }
+  for (const auto& d : r.designs) {
+    image(
+        "mimo_motor_error_" + d.name + ".png",
+        "|y_k|_2 per motor, decentralised against MIMO (beyond the paper), " + d.name + " design");
+  }
   f << "## Files\n\n- `iterations.csv`: one row per design, experiment, algorithm, motor and "
        "iteration (kappa, p, "
        "r_delta, motor-side norms measured and noise-free, arm-side norms)\n- `path.csv`: "
        "wrist-centre path error "
        "per trial\n- `models.csv`: identified models and (19)\n- `designs.csv`: the Kalman "
        "variances per design, "
-       "experiment and motor\n- `results.json`: all of the above, the setup and the claims\n"
+       "experiment and motor\n- `group_models.csv`: the 3 x 3 models, their peak ratios and "
+       "validation (issue 15)\n- `results.json`: all of the above, the setup and the claims\n"
        "- `plot_experiment.py`: draws the PNGs from the CSV files\n"
        "- `check_EXPERIMENT_DESIGN_ALGORITHM.yaml`, `check.sh`: the `ilc check` job files of "
        "every design and the commands that check them on the true loops\n";

@@ -380,6 +380,39 @@ std::function<double(const std::string&, int, int)> grows_on(const std::string& 
   };
 }
 
+// Issue 15: the MIMO floor claim counts motors 2 and 3 of both experiments, with the named
+// threshold kMimoFloorFalls on last |y|_2 (MIMO) / last |y|_2 (decentralised).
+TEST(Claims, MimoLowersTheCouplingFloor) {
+  using claim_thresholds::kMimoFloorFalls;
+  auto with = [](const std::function<double(const std::string&, int)>& ratio) {
+    ComparisonResult r = skeleton(3, 1e-8, 1e-10);
+    add(r, "adaptive", &IterationRecord::motor_2,
+        [](const std::string&, int, int k) { return 0.02 * geometric(k, 0.5); });
+    add(r, "adaptive_mimo", &IterationRecord::motor_2, [&](const std::string& e, int m, int k) {
+      return 0.02 * geometric(k, 0.5) * (k == 2 ? ratio(e, m) : 1.0);
+    });
+    return claim_mimo_lowers_coupling_floor(DesignView(r, "test"));
+  };
+  // Just below the threshold on all four coupled motors; motor 1 is not counted.
+  Claim c = with([&](const std::string&, int m) { return m == 1 ? 5.0 : 0.999 * kMimoFloorFalls; });
+  EXPECT_EQ(c.verdict, "agrees") << c.observed;
+  EXPECT_NE(c.observed.find("exp1 m2: 0.0050 -> 0.0040 (x0.80)"), std::string::npos) << c.observed;
+  EXPECT_NE(c.observed.find("below x0.8 on 4 of 4, above x1.25 on 0."), std::string::npos)
+      << c.observed;
+  // No change on three, one of four below the threshold: "partly".
+  c = with([&](const std::string& e, int m) { return e == "exp2" && m == 3 ? 0.5 : 1.0; });
+  EXPECT_EQ(c.verdict, "partly") << c.observed;
+  EXPECT_NE(c.observed.find("below x0.8 on 1 of 4"), std::string::npos) << c.observed;
+  // Rising everywhere.
+  c = with([](const std::string&, int) { return 2.0; });
+  EXPECT_EQ(c.verdict, "does not agree") << c.observed;
+  EXPECT_NE(c.observed.find("above x1.25 on 4."), std::string::npos) << c.observed;
+  // Without the MIMO run.
+  ComparisonResult r = skeleton(3, 1e-8, 1e-10);
+  add(r, "adaptive", &IterationRecord::motor_2, [](const std::string&, int, int) { return 1.0; });
+  EXPECT_EQ(claim_mimo_lowers_coupling_floor(DesignView(r, "test")).verdict, "not run");
+}
+
 TEST(Claims, CheckPredictsDivergence) {
   auto r = skeleton(7, 5e-5, 1e-6);
   add(r, "fixed_gain", &IterationRecord::motor_2, grows_on("exp1", 1));

@@ -164,6 +164,117 @@ void designs_share_only_identical_runs(const ComparisonResult& r) {
   }
 }
 
+// The 3 x 3 models (issue 15): the fit's figures of merit recomputed from the stored validation
+// trial with the ARX recursions written out (independent of TransferMatrix::filter and of
+// one_step_prediction), the SISO models the same way; the coupled model reproduces each motor's
+// response to an excitation it was not fitted to, and on its own trial it predicts one step
+// better than the SISO model (least squares over a set that holds it); the peak ratio equals
+// |b_ij / b_ii| (one pole per row, so the ratio is the same at every frequency).
+constexpr double kGroupValidationFit = 75.0;  // % (seed 1: 80.2 - 94.1)
+void group_models_reproduce_the_validation_trial(const ComparisonResult& r) {
+  ASSERT_EQ(r.groups.size(), 2u);
+  for (const IdentifiedGroup& g : r.groups) {
+    const TransferMatrix& G = g.fit.model;
+    const Matrix& u = g.validation_u;
+    const Matrix& y = g.validation_y;
+    ASSERT_EQ(u.cols(), 3);
+    ASSERT_EQ(y.cols(), 3);
+    ASSERT_EQ(u.rows(), r.identification.samples);
+    ASSERT_EQ(y.rows(), u.rows());
+    const Eigen::Index n = u.rows();
+    auto fit = [&](int i, const Vector& sim) {
+      const Vector c = y.col(i).array() - y.col(i).mean();
+      return 100.0 * (1.0 - (y.col(i) - sim).norm() / c.norm());
+    };
+    auto rms = [&](int i, const Vector& pred) {
+      return std::sqrt((y.col(i) - pred).squaredNorm() / static_cast<double>(n));
+    };
+    for (int i = 0; i < 3; ++i) {
+      SCOPED_TRACE(g.experiment + " output motor " + std::to_string(i + 1));
+      const auto ii = static_cast<std::size_t>(i);
+      ASSERT_EQ(G(i, 0).den().size(), 2u);
+      const double a = G(i, 0).den()[1];
+      double b[3];
+      for (int j = 0; j < 3; ++j) {
+        ASSERT_EQ(G(i, j).den(), G(i, 0).den());
+        ASSERT_EQ(G(i, j).num().size(), 2u);
+        EXPECT_EQ(G(i, j).num()[0], 0.0);
+        b[j] = G(i, j).num()[1];
+      }
+      Vector sim = Vector::Zero(n), pred = y.col(i);
+      for (Eigen::Index t = 1; t < n; ++t) {
+        const double drive = b[0] * u(t - 1, 0) + b[1] * u(t - 1, 1) + b[2] * u(t - 1, 2);
+        sim(t) = -a * sim(t - 1) + drive;
+        pred(t) = -a * y(t - 1, i) + drive;
+      }
+      EXPECT_NEAR(g.mimo_fit[ii], fit(i, sim), 1e-9);
+      EXPECT_NEAR(g.mimo_prediction_rms[ii], rms(i, pred), 1e-9 * rms(i, pred));
+      const IdentifiedModel* siso = nullptr;
+      for (const IdentifiedModel& m : r.models) {
+        if (m.experiment == g.experiment && m.motor == i + 1) siso = &m;
+      }
+      ASSERT_NE(siso, nullptr);
+      Vector sim_s = Vector::Zero(n), pred_s = y.col(i);
+      for (Eigen::Index t = 1; t < n; ++t) {
+        sim_s(t) = siso->model.a * sim_s(t - 1) + siso->model.b * u(t - 1, i);
+        pred_s(t) = siso->model.a * y(t - 1, i) + siso->model.b * u(t - 1, i);
+      }
+      EXPECT_NEAR(g.siso_fit[ii], fit(i, sim_s), 1e-9);
+      EXPECT_NEAR(g.siso_prediction_rms[ii], rms(i, pred_s), 1e-9 * rms(i, pred_s));
+      // It reproduces the simulated response to an excitation it was not fitted to.
+      EXPECT_GT(g.mimo_fit[ii], kGroupValidationFit);
+      // On its own trial the least-squares fit has the smallest one-step prediction error of
+      // every model of its structure, the SISO model (b_ij = 0 for j != i) among them: a check
+      // that the regression solved is that of the data stored.
+      const Matrix& ui = g.identification_u;
+      const Matrix& yi = g.identification_y;
+      ASSERT_EQ(ui.rows(), yi.rows());
+      double e_mimo = 0.0, e_siso = 0.0;
+      for (Eigen::Index t = 1; t < ui.rows(); ++t) {
+        const double drive = b[0] * ui(t - 1, 0) + b[1] * ui(t - 1, 1) + b[2] * ui(t - 1, 2);
+        e_mimo += std::pow(yi(t, i) + a * yi(t - 1, i) - drive, 2);
+        e_siso +=
+            std::pow(yi(t, i) - siso->model.a * yi(t - 1, i) - siso->model.b * ui(t - 1, i), 2);
+      }
+      EXPECT_LT(e_mimo, e_siso);
+      for (int j = 0; j < 3; ++j)
+        EXPECT_NEAR(g.peak_ratio(i, j), std::abs(b[j] / b[i]), 1e-12) << "input " << j + 1;
+    }
+  }
+}
+
+// The MIMO runs (issue 15) start from the same first trial as the decentralised ones (u_0 = 0,
+// the same seeds), use kappa_0 = p0 / (p0 + r_n^i) of each motor (one gain per output) or the
+// fixed kappa, and the fixed-gain MIMO run is shared between the designs.
+void mimo_runs_use_the_same_trials_and_each_motors_gain(const ComparisonResult& r) {
+  for (const std::string d : {"paper", "procedure"}) {
+    for (const std::string e : {"exp1", "exp2"}) {
+      for (int m = 1; m <= 3; ++m) {
+        const auto y0 = norms(r, e, "adaptive", m, d);
+        for (const std::string a : {"adaptive_mimo", "fixed_gain_mimo"}) {
+          const auto y = norms(r, e, a, m, d);
+          ASSERT_EQ(y.size(), 4u) << d << " " << e << " " << a << " motor " << m;
+          EXPECT_EQ(y[0], y0[0]) << d << " " << e << " " << a << " motor " << m;
+        }
+      }
+      for (int m = 1; m <= 3; ++m) {
+        EXPECT_EQ(norms(r, e, "fixed_gain_mimo", m, "paper"),
+                  norms(r, e, "fixed_gain_mimo", m, "procedure"));
+      }
+    }
+  }
+  for (const auto& x : r.iterations) {
+    if (x.algorithm == "adaptive_mimo" && x.iteration == 0) {
+      const AxisDesign& a = design_of(r, x.design).axis(x.experiment, x.motor);
+      EXPECT_NEAR(x.kappa, 1e4 / (1e4 + a.r_n), 1e-12);
+      EXPECT_DOUBLE_EQ(x.p, 1e4);
+    }
+    if (x.algorithm == "fixed_gain_mimo") {
+      EXPECT_DOUBLE_EQ(x.kappa, 0.99);
+    }
+  }
+}
+
 TEST(Experiment, ShortExperiment) {
   const ComparisonResult& r = short_run();
   {
@@ -183,6 +294,11 @@ TEST(Experiment, ShortExperiment) {
     procedure_design_reaches_kappa_inf_by_the_recursion(r);
     measured_r_n_is_the_encoder_noise(r);
     designs_share_only_identical_runs(r);
+  }
+  {
+    SCOPED_TRACE("3 x 3 models and MIMO runs");
+    group_models_reproduce_the_validation_trial(r);
+    mimo_runs_use_the_same_trials_and_each_motors_gain(r);
   }
   {
     SCOPED_TRACE("true loops and checks");
@@ -234,8 +350,11 @@ void writes_the_output_folder(const ComparisonResult& r) {
   std::string line;
   int lines = 0;
   while (std::getline(csv, line)) ++lines;
-  // header + designs x experiments x (4 algorithms x 3 motors + 3 one-motor runs) x iterations
-  EXPECT_EQ(lines, 1 + 2 * 2 * (4 * 3 + 3) * 4);
+  // header + designs x experiments x (6 algorithms x 3 motors + 3 one-motor runs) x iterations
+  // (the 6: adaptive, fixed_gain, traditional, adaptive_large_rdd, adaptive_mimo,
+  // fixed_gain_mimo)
+  EXPECT_EQ(lines, 1 + 2 * 2 * (6 * 3 + 3) * 4);
+  EXPECT_TRUE(std::filesystem::exists(dir / "group_models.csv"));
   std::ifstream md(dir / "report.md");
   std::stringstream text;
   text << md.rdbuf();

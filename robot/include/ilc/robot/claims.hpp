@@ -39,6 +39,10 @@ inline constexpr double kKappaHigherMargin = 0.01;
 inline constexpr double kKappaSpread = 0.01;
 /// kappa_k may fall below the design's kappa_inf by at most this and still respect the limit.
 inline constexpr double kLowerLimitSlack = 1e-3;
+/// Issue 15 (beyond the paper): the final |y|_2 of the MIMO adaptive run below this fraction of
+/// the decentralised adaptive run's = the coupling floor falls on that motor; above
+/// 1 / kMimoFloorFalls = it rises.
+inline constexpr double kMimoFloorFalls = 0.8;
 /// |kappa_inf - 0.10| below this = the design has the stated kappa_inf.
 inline constexpr double kKappaInfMatch = 0.005;
 /// Arm-side |.|_2 last/first above this = "no improvement" on the arm side.
@@ -105,6 +109,13 @@ const CheckRecord* find_check(const ComparisonResult& r, const std::string& desi
 /// runs diverge (growth_of), counted per run; reported in the check section, not in
 /// evaluate_claims.
 Claim claim_check_predicts_divergence(const DesignView& v);
+
+/// Issue 15, not the paper: whether learning the three motors jointly on the identified 3 x 3
+/// model (adaptive_mimo) lowers the floor the decentralised adaptive ILC reaches on the coupled
+/// axes 2 and 3 (the final |y|_2 below kMimoFloorFalls times the decentralised one), counted per
+/// experiment and motor 2, 3; beside it the final |y|_2 of the fixed gain with that motor learning
+/// alone. Reported in the MIMO section, not in evaluate_claims.
+Claim claim_mimo_lowers_coupling_floor(const DesignView& v);
 
 /// Every claim of the paper above (not the check), in report order, for the design `design`.
 std::vector<Claim> evaluate_claims(const ComparisonResult& result, const std::string& design);

@@ -16,6 +16,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <ilc/mimo_identification.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -39,12 +40,18 @@ std::string design_name(DesignKind d);
 /// The algorithms compared, in report order. fixed_gain_alone is the fixed-gain design with
 /// only one motor learning at a time (the other two corrections stay zero): a diagnostic that
 /// separates the single-axis robustness from the coupling between the axes.
+/// adaptive_mimo and fixed_gain_mimo go beyond the paper (issue 15): the same Kalman design
+/// (zeta, H, Delta_G, p0, each motor's r_n) on the identified 3 x 3 motor-side model, the three
+/// motors learned jointly by ilc::MimoKalmanIlc with one gain kappa_k^i per motor
+/// (GainStructure::per_output) on ilc::make_mimo_lq (structured backend).
 enum class Algorithm {
   adaptive,
   fixed_gain,
   traditional,
   adaptive_large_r_delta_d,
-  fixed_gain_alone
+  fixed_gain_alone,
+  adaptive_mimo,
+  fixed_gain_mimo
 };
 std::string algorithm_name(Algorithm a);
 /// Every algorithm, in report order.
@@ -149,7 +156,46 @@ struct DesignValues {
   std::vector<AxisDesign> axes;  ///< per experiment and motor
   /// The axis design of (experiment, motor); throws std::out_of_range when there is none.
   const AxisDesign& axis(const std::string& experiment, int motor) const;
+  /// The one r_Delta_d of the MIMO runs of an experiment (ilc::MimoKalmanOptions has one value
+  /// for the group): the mean of its three motors' r_Delta_d (equal in the paper design).
+  double group_r_delta_d(const std::string& experiment) const;
 };
+
+/// The 3 x 3 motor-side model of one experiment (issue 15, beyond the paper): one trial at the
+/// start pose with all three motors excited at once by ilc::excitation_group (steps, levels
+/// orthogonal between the motors), then ilc::identify_mimo_arx with the SISO identification's
+/// orders na = nb = nk = 1 for every output and input pair:
+///   y_i(t) = -a_i y_i(t-1) + sum_j b_ij u_j(t-1).
+/// Row i shares the pole of output i, so |G_ij(e^jw)| / |G_ii(e^jw)| = |b_ij / b_ii| at every
+/// frequency. A second trial with another excitation of all three motors validates the fit
+/// beside the SISO models diag(G_ii) (identified one motor at a time).
+struct IdentifiedGroup {
+  std::string experiment;
+  MimoArxResult fit;
+  /// peak_ratio(i, j) = sup_w |G_ij(e^jw)| / sup_w |G_ii(e^jw)| (a grid of kPeakGrid points on
+  /// [0, pi]), the size of each coupling entry against output i's own loop.
+  Eigen::Matrix3d peak_ratio = Eigen::Matrix3d::Zero();
+  Matrix
+      identification_u;  ///< n x 3, the identification trial's excitation (column j: motor j + 1)
+  Matrix identification_y;  ///< n x 3, its measured y (encoder - reference)
+  Matrix validation_u;      ///< n x 3, the validation trial's excitation
+  Matrix validation_y;      ///< n x 3, its measured y (encoder - reference)
+  /// Per motor, on the validation trial: 100 (1 - |y - y_sim| / |y - mean y|) with y_sim the
+  /// simulated response from rest of the 3 x 3 model (mimo) and of diag(G_ii) of the SISO
+  /// identification (siso); and the rms of the one-step prediction error of each.
+  std::array<double, 3> mimo_fit{}, siso_fit{};
+  std::array<double, 3> mimo_prediction_rms{}, siso_prediction_rms{};
+};
+/// The frequency grid of IdentifiedGroup::peak_ratio.
+inline constexpr int kPeakGrid = 1024;
+
+/// The one-step prediction of a model whose rows share a denominator (ARX form): per output i,
+///   y_hat_i(t) = -sum_{l >= 1} a_il y_i(t-l) + sum_j sum_l b_ijl u_j(t-l),
+/// with den_i = [1, a_i1, ...] from the entries of row i with a non-zero numerator (zero entries
+/// are left out). u and y are n x m and n x p; the first max order samples of y_hat are y itself.
+/// Throws InvalidArgument when the sizes do not fit, a row's non-zero entries have different
+/// denominators, or an entry has a direct feedthrough (num[0] != 0).
+Matrix one_step_prediction(const TransferMatrix& G, const Matrix& u, const Matrix& y);
 
 struct IdentifiedModel {
   std::string experiment;
@@ -237,8 +283,9 @@ struct ComparisonResult {
   std::string backend;                ///< LQ backend used ("structured" / "dense")
   std::vector<CaseInfo> cases;
   std::vector<IdentifiedModel> models;
-  std::vector<TrueLoop> true_loops;  ///< per experiment and motor
-  std::vector<CheckRecord> checks;   ///< per design, experiment, algorithm and motor
+  std::vector<IdentifiedGroup> groups;  ///< per experiment: the 3 x 3 model (issue 15)
+  std::vector<TrueLoop> true_loops;     ///< per experiment and motor
+  std::vector<CheckRecord> checks;      ///< per design, experiment, algorithm and motor
   std::vector<IterationRecord> iterations;
   std::vector<PathRecord> paths;
   double seconds = 0.0;  ///< wall time of the simulation and learning
