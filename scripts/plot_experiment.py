@@ -17,7 +17,7 @@ arm_vs_motor_DESIGN.png      motor-side beside arm-side |.|_2 per iteration, and
 mimo_motor_error_DESIGN.png  beyond the paper (issue 15): |y_k|_2 per motor (rows) and experiment
                              (columns), decentralised adaptive and fixed-gain ILC against the same
                              designs learning the three motors jointly on the identified 3 x 3 model,
-                             and the fixed gain with only that motor learning (dotted)
+                             and both with only that motor learning (dotted)
 """
 import csv
 import os
@@ -30,10 +30,12 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 MARKERS = {"adaptive": ("x", "C0"), "fixed_gain": ("o", "C1"), "traditional": ("D", "C2"),
            "adaptive_large_rdd": ("+", "C3"), "fixed_gain_alone": ("o", "C1"),
+           "adaptive_alone": ("x", "C0"),
            "adaptive_mimo": ("s", "C4"), "fixed_gain_mimo": ("v", "C5")}
 LABELS = {"adaptive": "adaptive", "fixed_gain": "Kalman ILC, fixed kappa",
           "traditional": "traditional (14)", "adaptive_large_rdd": "adaptive, too large r_Delta_d",
           "fixed_gain_alone": "fixed kappa, this motor learning alone",
+          "adaptive_alone": "adaptive, this motor learning alone",
           "adaptive_mimo": "adaptive, 3 motors jointly (3 x 3 model)",
           "fixed_gain_mimo": "fixed kappa, 3 motors jointly (3 x 3 model)"}
 MOTOR_STYLE = {1: ("C0", "o"), 2: ("C1", "s"), 3: ("C2", "^")}
@@ -170,7 +172,8 @@ def arm(out, rows, paths, d, exps):
 
 def mimo(out, rows, d, exps):
     """|y_k|_2 per motor: decentralised against joint (MIMO) learning, beyond the paper."""
-    algs = ("adaptive", "adaptive_mimo", "fixed_gain", "fixed_gain_mimo", "fixed_gain_alone")
+    algs = ("adaptive", "adaptive_mimo", "adaptive_alone", "fixed_gain", "fixed_gain_mimo",
+            "fixed_gain_alone")
     if not any(r["algorithm"] in ("adaptive_mimo", "fixed_gain_mimo") and r["design"] == d for r in rows):
         return
     fig, axes = plt.subplots(3, len(exps), figsize=(5.5 * len(exps), 9), squeeze=False)
@@ -182,9 +185,10 @@ def mimo(out, rows, d, exps):
                 if not k:
                     continue
                 mk, col = MARKERS[alg]
-                style = ":" if alg == "fixed_gain_alone" else "--" if alg.endswith("_mimo") else "-"
+                alone = alg.endswith("_alone")
+                style = ":" if alone else "--" if alg.endswith("_mimo") else "-"
                 ax.semilogy(k, v, style + mk, color=col, label=LABELS[alg], markersize=4,
-                            mfc="none" if alg == "fixed_gain_alone" else col)
+                            mfc="none" if alone else col)
             ax.set_title(f"{e}, motor {m}: |y|_2", fontsize=9)
             ax.grid(True, which="both", alpha=0.3)
             if m == 3:

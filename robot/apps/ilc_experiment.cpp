@@ -69,11 +69,13 @@ int main(int argc, char** argv) {
   app.add_option(
          "--algorithms", algorithms,
          "Algorithms to run, comma-separated (default: all): adaptive, fixed_gain, traditional, "
-         "adaptive_large_rdd, fixed_gain_alone, adaptive_mimo, fixed_gain_mimo (the last two: "
+         "adaptive_large_rdd, fixed_gain_alone, adaptive_alone, adaptive_mimo, fixed_gain_mimo "
+         "(the last two: "
          "the three motors learned jointly on the identified 3 x 3 model, beyond the paper)")
       ->delimiter(',')
-      ->check(CLI::IsMember({"adaptive", "fixed_gain", "traditional", "adaptive_large_rdd",
-                             "fixed_gain_alone", "adaptive_mimo", "fixed_gain_mimo"}))
+      ->check(
+          CLI::IsMember({"adaptive", "fixed_gain", "traditional", "adaptive_large_rdd",
+                         "fixed_gain_alone", "adaptive_alone", "adaptive_mimo", "fixed_gain_mimo"}))
       ->type_name("LIST");
   ilc::robot::DesignOverrides& d = o.overrides;
   add_value(app, "--r-n", d.r_n, "r_n for every design (default: paper 5e-5; procedure measured)",

@@ -575,13 +575,17 @@ Claim claim_mimo_lowers_coupling_floor(const DesignView& v) {
       const auto ym = v.series(e, "adaptive_mimo", m, &IterationRecord::motor_2);
       if (yd.empty() || ym.empty()) continue;
       const double ratio = ym.back() / yd.back();
+      // A run whose error grows has no floor: a lower last value then does not count.
+      const bool grows = growth_of(ym).grows;
       ++total;
-      falls += ratio < kMimoFloorFalls;
+      falls += ratio < kMimoFloorFalls && !grows;
       rises += ratio > 1.0 / kMimoFloorFalls;
       obs << e << " m" << m << ": " << fixed(yd.back(), 4) << " -> " << fixed(ym.back(), 4) << " (x"
-          << fixed(ratio, 2);
-      const auto ya = v.series(e, "fixed_gain_alone", m, &IterationRecord::motor_2);
-      if (!ya.empty()) obs << "; alone " << fixed(ya.back(), 4);
+          << fixed(ratio, 2) << (grows ? ", the MIMO run grows" : "");
+      const auto ya = v.series(e, "adaptive_alone", m, &IterationRecord::motor_2);
+      if (!ya.empty()) obs << "; adaptive alone " << fixed(ya.back(), 4);
+      const auto yf = v.series(e, "fixed_gain_alone", m, &IterationRecord::motor_2);
+      if (!yf.empty()) obs << "; fixed gain alone " << fixed(yf.back(), 4);
       obs << "); ";
     }
   }

@@ -81,8 +81,8 @@ double DesignValues::group_r_delta_d(const std::string& experiment) const {
 std::vector<Algorithm> all_algorithms() {
   return {Algorithm::adaptive,         Algorithm::fixed_gain,
           Algorithm::traditional,      Algorithm::adaptive_large_r_delta_d,
-          Algorithm::fixed_gain_alone, Algorithm::adaptive_mimo,
-          Algorithm::fixed_gain_mimo};
+          Algorithm::fixed_gain_alone, Algorithm::adaptive_alone,
+          Algorithm::adaptive_mimo,    Algorithm::fixed_gain_mimo};
 }
 
 Algorithm algorithm_from_name(const std::string& name) {
@@ -92,7 +92,7 @@ Algorithm algorithm_from_name(const std::string& name) {
   throw InvalidArgument(
       "algorithm '" + name +
       "' unknown: expected adaptive, fixed_gain, traditional, adaptive_large_rdd, "
-      "fixed_gain_alone, adaptive_mimo or fixed_gain_mimo");
+      "fixed_gain_alone, adaptive_alone, adaptive_mimo or fixed_gain_mimo");
 }
 
 std::vector<ExperimentCase> paper_experiments() {
@@ -111,6 +111,8 @@ std::string algorithm_name(Algorithm a) {
       return "adaptive_large_rdd";
     case Algorithm::fixed_gain_alone:
       return "fixed_gain_alone";
+    case Algorithm::adaptive_alone:
+      return "adaptive_alone";
     case Algorithm::adaptive_mimo:
       return "adaptive_mimo";
     case Algorithm::fixed_gain_mimo:
@@ -466,6 +468,7 @@ KalmanOptions kalman_for(Algorithm a, const DesignValues& d, const AxisDesign& a
   k.kappa = d.kappa;
   switch (a) {
     case Algorithm::adaptive:
+    case Algorithm::adaptive_alone:
       k.rule = GainRule::adaptive;
       break;
     case Algorithm::fixed_gain:
@@ -822,9 +825,10 @@ ComparisonResult run_comparison(const ExperimentOptions& options) {
   std::vector<std::string> signatures;
   for (int c = 0; c < ncases; ++c) {
     for (Algorithm a : options.algorithms) {
-      const int variants = a == Algorithm::fixed_gain_alone ? kAxes : 1;
+      const bool one_motor = a == Algorithm::fixed_gain_alone || a == Algorithm::adaptive_alone;
+      const int variants = one_motor ? kAxes : 1;
       for (int v = 0; v < variants; ++v) {
-        const int alone = a == Algorithm::fixed_gain_alone ? v : -1;
+        const int alone = one_motor ? v : -1;
         for (std::size_t d = 0; d < result.designs.size(); ++d) {
           const std::string sig =
               run_signature(a, alone, prepared[static_cast<std::size_t>(c)], result.designs[d]);

@@ -675,25 +675,26 @@ void write_mimo(std::ofstream& f, const ComparisonResult& r) {
         << " (kappa_inf "
         << fixed(kappa_infinity(d.axis(c.name, 1).r_n, d.group_r_delta_d(c.name)), 3) << ", "
         << fixed(kappa_infinity(d.axis(c.name, 2).r_n, d.group_r_delta_d(c.name)), 3) << ", "
-        << fixed(kappa_infinity(d.axis(c.name, 3).r_n, d.group_r_delta_d(c.name)), 3) << ");";
+        << fixed(kappa_infinity(d.axis(c.name, 3).r_n, d.group_r_delta_d(c.name)), 3) << ")";
+      f << (&d == &r.designs.back() && &c == &r.cases.back() ? "." : ";");
     }
   }
   f << " Every run has the same trials, reference and encoder-noise seeds as the decentralised "
        "runs.\n\n";
   const int K = r.options.iterations;
   f << "Final errors (k = " << K - 1
-    << ") per motor, |y|_2 / |y|_inf (motor rad); \"alone\": the fixed gain with only that "
-       "motor learning (the finding's reference; no adaptive run alone is made):\n\n"
-       "| design | experiment | motor | adaptive (decentralised) | adaptive_mimo | fixed_gain "
-       "(decentralised) | fixed_gain_mimo | fixed_gain_alone "
-       "|\n|---|---|---|---|---|---|---|---|\n";
+    << ") per motor, |y|_2 / |y|_inf (motor rad); \"alone\": only that motor learning, the "
+       "other two corrections zero:\n\n"
+       "| design | experiment | motor | adaptive (decentralised) | adaptive_mimo | "
+       "adaptive_alone | fixed_gain (decentralised) | fixed_gain_mimo | fixed_gain_alone "
+       "|\n|---|---|---|---|---|---|---|---|---|\n";
   auto runs = by_run(r);
   for (const auto& d : r.designs) {
     for (const auto& c : r.cases) {
       for (int m = 1; m <= 3; ++m) {
         f << "| " << d.name << " | " << c.name << " | " << m;
-        for (const char* a :
-             {"adaptive", "adaptive_mimo", "fixed_gain", "fixed_gain_mimo", "fixed_gain_alone"}) {
+        for (const char* a : {"adaptive", "adaptive_mimo", "adaptive_alone", "fixed_gain",
+                              "fixed_gain_mimo", "fixed_gain_alone"}) {
           auto it = runs.find({d.name, c.name, a, m});
           if (it == runs.end() || it->second.empty()) {
             f << " | not run";
@@ -867,7 +868,7 @@ void write_markdown(const ComparisonResult& r, const ClaimsByDesign& claims,
        "|\n|---|---|---|---|---|---|\n";
   for (const auto& [key, v] : runs) {
     const auto& [d, e, a, m] = key;
-    if (a == "adaptive_large_rdd" || a == "fixed_gain_alone") continue;
+    if (a == "adaptive_large_rdd" || a == "fixed_gain_alone" || a == "adaptive_alone") continue;
     f << "| " << d << " | " << e << " | " << a << " | " << m << " | "
       << fixed(v.front()->motor_2, 4) << " -> " << fixed(v.back()->motor_2, 4) << " | "
       << fixed(v.front()->arm_2, 4) << " -> " << fixed(v.back()->arm_2, 4) << " |\n";

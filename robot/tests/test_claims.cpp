@@ -388,6 +388,8 @@ TEST(Claims, MimoLowersTheCouplingFloor) {
     ComparisonResult r = skeleton(3, 1e-8, 1e-10);
     add(r, "adaptive", &IterationRecord::motor_2,
         [](const std::string&, int, int k) { return 0.02 * geometric(k, 0.5); });
+    add(r, "adaptive_alone", &IterationRecord::motor_2,
+        [](const std::string&, int, int) { return 0.001; });
     add(r, "adaptive_mimo", &IterationRecord::motor_2, [&](const std::string& e, int m, int k) {
       return 0.02 * geometric(k, 0.5) * (k == 2 ? ratio(e, m) : 1.0);
     });
@@ -396,13 +398,29 @@ TEST(Claims, MimoLowersTheCouplingFloor) {
   // Just below the threshold on all four coupled motors; motor 1 is not counted.
   Claim c = with([&](const std::string&, int m) { return m == 1 ? 5.0 : 0.999 * kMimoFloorFalls; });
   EXPECT_EQ(c.verdict, "agrees") << c.observed;
-  EXPECT_NE(c.observed.find("exp1 m2: 0.0050 -> 0.0040 (x0.80)"), std::string::npos) << c.observed;
+  EXPECT_NE(c.observed.find("exp1 m2: 0.0050 -> 0.0040 (x0.80; adaptive alone 0.0010)"),
+            std::string::npos)
+      << c.observed;
   EXPECT_NE(c.observed.find("below x0.8 on 4 of 4, above x1.25 on 0."), std::string::npos)
       << c.observed;
   // No change on three, one of four below the threshold: "partly".
   c = with([&](const std::string& e, int m) { return e == "exp2" && m == 3 ? 0.5 : 1.0; });
   EXPECT_EQ(c.verdict, "partly") << c.observed;
   EXPECT_NE(c.observed.find("below x0.8 on 1 of 4"), std::string::npos) << c.observed;
+  // Lower at the end but growing (last/min 6 > kGrowthFactor): no floor, not counted.
+  {
+    ComparisonResult r = skeleton(3, 1e-8, 1e-10);
+    add(r, "adaptive", &IterationRecord::motor_2,
+        [](const std::string&, int, int k) { return 0.02 * geometric(k, 0.5); });
+    add(r, "adaptive_mimo", &IterationRecord::motor_2, [](const std::string&, int, int k) {
+      return k == 0 ? 0.02 : k == 1 ? 0.0005 : 0.003;
+    });
+    c = claim_mimo_lowers_coupling_floor(DesignView(r, "test"));
+    EXPECT_EQ(c.verdict, "does not agree") << c.observed;
+    EXPECT_NE(c.observed.find("exp2 m3: 0.0050 -> 0.0030 (x0.60, the MIMO run grows)"),
+              std::string::npos)
+        << c.observed;
+  }
   // Rising everywhere.
   c = with([](const std::string&, int) { return 2.0; });
   EXPECT_EQ(c.verdict, "does not agree") << c.observed;

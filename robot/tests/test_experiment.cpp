@@ -350,10 +350,10 @@ void writes_the_output_folder(const ComparisonResult& r) {
   std::string line;
   int lines = 0;
   while (std::getline(csv, line)) ++lines;
-  // header + designs x experiments x (6 algorithms x 3 motors + 3 one-motor runs) x iterations
-  // (the 6: adaptive, fixed_gain, traditional, adaptive_large_rdd, adaptive_mimo,
-  // fixed_gain_mimo)
-  EXPECT_EQ(lines, 1 + 2 * 2 * (6 * 3 + 3) * 4);
+  // header + designs x experiments x (6 algorithms x 3 motors + 2 x 3 one-motor runs) x
+  // iterations (the 6: adaptive, fixed_gain, traditional, adaptive_large_rdd, adaptive_mimo,
+  // fixed_gain_mimo; one motor alone: fixed_gain_alone, adaptive_alone)
+  EXPECT_EQ(lines, 1 + 2 * 2 * (6 * 3 + 2 * 3) * 4);
   EXPECT_TRUE(std::filesystem::exists(dir / "group_models.csv"));
   std::ifstream md(dir / "report.md");
   std::stringstream text;

@@ -112,9 +112,10 @@ Claim claim_check_predicts_divergence(const DesignView& v);
 
 /// Issue 15, not the paper: whether learning the three motors jointly on the identified 3 x 3
 /// model (adaptive_mimo) lowers the floor the decentralised adaptive ILC reaches on the coupled
-/// axes 2 and 3 (the final |y|_2 below kMimoFloorFalls times the decentralised one), counted per
-/// experiment and motor 2, 3; beside it the final |y|_2 of the fixed gain with that motor learning
-/// alone. Reported in the MIMO section, not in evaluate_claims.
+/// axes 2 and 3 (the final |y|_2 below kMimoFloorFalls times the decentralised one, and the MIMO
+/// run's error not growing by growth_of: a growing run has no floor), counted per
+/// experiment and motor 2, 3; beside it the final |y|_2 of the adaptive and the fixed gain with
+/// that motor learning alone. Reported in the MIMO section, not in evaluate_claims.
 Claim claim_mimo_lowers_coupling_floor(const DesignView& v);
 
 /// Every claim of the paper above (not the check), in report order, for the design `design`.

@@ -40,6 +40,8 @@ std::string design_name(DesignKind d);
 /// The algorithms compared, in report order. fixed_gain_alone is the fixed-gain design with
 /// only one motor learning at a time (the other two corrections stay zero): a diagnostic that
 /// separates the single-axis robustness from the coupling between the axes.
+/// adaptive_alone is the same for the adaptive design: what one motor reaches without the
+/// others' learning, the reference of the coupling floor.
 /// adaptive_mimo and fixed_gain_mimo go beyond the paper (issue 15): the same Kalman design
 /// (zeta, H, Delta_G, p0, each motor's r_n) on the identified 3 x 3 motor-side model, the three
 /// motors learned jointly by ilc::MimoKalmanIlc with one gain kappa_k^i per motor
@@ -50,6 +52,7 @@ enum class Algorithm {
   traditional,
   adaptive_large_r_delta_d,
   fixed_gain_alone,
+  adaptive_alone,
   adaptive_mimo,
   fixed_gain_mimo
 };
