@@ -680,7 +680,12 @@ void write_mimo(std::ofstream& f, const ComparisonResult& r) {
     }
   }
   f << " Every run has the same trials, reference and encoder-noise seeds as the decentralised "
-       "runs.\n\n";
+       "runs.";
+  if (r.options.paper_models) {
+    f << " The decentralised runs use the paper's models (19) (--paper-models); the MIMO runs "
+         "use the identified 3 x 3 model, the paper having none.";
+  }
+  f << "\n\n";
   const int K = r.options.iterations;
   f << "Final errors (k = " << K - 1
     << ") per motor, |y|_2 / |y|_inf (motor rad); \"alone\": only that motor learning, the "
