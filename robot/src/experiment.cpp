@@ -541,13 +541,15 @@ struct RunOutput {
 // structured LQ design, the design's zeta, H, Delta_G, p0, fixed kappa and each motor's r_n; one
 // r_Delta_d for the group (DesignValues::group_r_delta_d).
 std::unique_ptr<MimoKalmanIlc> make_group_algorithm(Algorithm a, const Prepared& p,
-                                                    const DesignValues& d) {
+                                                    const DesignValues& d, bool decoupled) {
   MimoLqWeights w;
   w.zeta = d.zeta;
   w.H = {butterworth(d.filter_order, d.cutoff)};
   w.delta_g = d.delta_g;
-  MimoLqOperatorPtr lq =
-      make_mimo_lq(p.group->fit.model, w, p.reference.samples(), Backend::structured);
+  const TransferMatrix G =
+      decoupled ? TransferMatrix::diagonal({p.design_model.begin(), p.design_model.end()})
+                : p.group->fit.model;
+  MimoLqOperatorPtr lq = make_mimo_lq(G, w, p.reference.samples(), Backend::structured);
   MimoKalmanOptions k;
   k.rule = a == Algorithm::adaptive_mimo ? GainRule::adaptive : GainRule::fixed;
   k.gain = GainStructure::per_output;
@@ -575,7 +577,7 @@ RunOutput run_one(const RobotModel& robot, const Prepared& p, int index, Algorit
   StepWorkspace group_work;
   Vector stacked_y(kAxes * n);
   if (group) {
-    group_alg = make_group_algorithm(a, p, d);
+    group_alg = make_group_algorithm(a, p, d, options.mimo_decoupled_model);
     group_state = group_alg->initial_state();
   } else {
     for (int i = 0; i < kAxes; ++i) {

@@ -310,6 +310,52 @@ TEST(Experiment, ShortExperiment) {
   }
 }
 
+// On diag(G_ii) of the SISO design models, the MIMO runs (one structured group LQ design, one
+// stacked state, records split per motor) learn what the decentralised runs (three SISO
+// KalmanIlc) learn: from the same first trial (same seeds) the same r_Delta,0, and from it the
+// same kappa_1 and p_1, up to the rounding of the two LQ backends (library: a decoupled group
+// equals SISO to 1e-12). The later trials are not compared: the simulated plant turns the
+// rounding-level difference of u_1 into |y_1|_2 differences of up to 1 % on motors 2 and 3 of
+// exp 1 (measured with this test's first version; exp 2 and motor 1 agree to 1e-9; a separate
+// probe: adding 1e-12 rad to a correction changes |y|_2 of an exp-1 trial by 0.04-0.35 %, as
+// the sticking friction and the encoder quantisation make the trial discontinuous in u), so
+// that comparison would test the plant's sensitivity, not the MIMO runs.
+TEST(Experiment, MimoRunsOnADecoupledModelLearnWhatTheDecentralisedRunsLearn) {
+  ExperimentOptions o;
+  o.iterations = 2;
+  o.seed = 5;
+  o.designs = {DesignKind::paper};
+  o.algorithms = {Algorithm::adaptive, Algorithm::fixed_gain, Algorithm::adaptive_mimo,
+                  Algorithm::fixed_gain_mimo};
+  o.identification.samples = 400;
+  o.true_loop.trials = 2;
+  o.mimo_decoupled_model = true;
+  const ComparisonResult r = run_comparison(o);
+  for (const std::string e : {"exp1", "exp2"}) {
+    for (int m = 1; m <= 3; ++m) {
+      for (const auto& [siso, mimo] :
+           {std::pair{"adaptive", "adaptive_mimo"}, std::pair{"fixed_gain", "fixed_gain_mimo"}}) {
+        SCOPED_TRACE(e + " " + mimo + " motor " + std::to_string(m));
+        const IterationRecord* s[2] = {};
+        const IterationRecord* g[2] = {};
+        for (const auto& x : r.iterations) {
+          if (x.experiment != e || x.motor != m) continue;
+          if (x.algorithm == siso) s[x.iteration] = &x;
+          if (x.algorithm == mimo) g[x.iteration] = &x;
+        }
+        ASSERT_TRUE(s[0] && g[0] && s[1] && g[1]);
+        EXPECT_EQ(g[0]->motor_2, s[0]->motor_2);
+        EXPECT_EQ(g[0]->kappa, s[0]->kappa);
+        EXPECT_NEAR(g[1]->kappa, s[1]->kappa, 1e-12);
+        if (std::string(siso) == "adaptive") {
+          EXPECT_NEAR(g[0]->r_delta, s[0]->r_delta, 1e-9 * s[0]->r_delta);
+          EXPECT_NEAR(g[1]->p, s[1]->p, 1e-9 * s[1]->p);
+        }
+      }
+    }
+  }
+}
+
 TEST(Experiment, SameSeedSameNumbers) {
   ExperimentOptions o;
   o.iterations = 1;

@@ -93,6 +93,9 @@ struct ExperimentOptions {
   int iterations = 15;
   std::uint64_t seed = 1;
   bool paper_models = false;  ///< design with the paper's (19) instead of the identified models
+  /// The MIMO runs on diag(G_ii) of the SISO design models instead of the identified 3 x 3 model:
+  /// they must then reproduce the decentralised runs (a check of the MIMO runs, for tests).
+  bool mimo_decoupled_model = false;
   /// The designs to run, each with every algorithm in `algorithms`.
   std::vector<DesignKind> designs = {DesignKind::paper, DesignKind::procedure};
   std::vector<Algorithm> algorithms = all_algorithms();
