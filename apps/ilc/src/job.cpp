@@ -25,10 +25,13 @@ namespace ilc::app {
 namespace {
 
 // Keys and where they apply (docs/job-file.md).
-const std::vector<std::string> top_keys = {"samples", "sample_time", "time_column", "diverge_after",
-                                           "axes"};
+const std::vector<std::string> top_keys = {"samples",       "sample_time", "time_column",
+                                           "diverge_after", "axes",        "groups"};
 const std::vector<std::string> common_axis_keys = {
     "name", "reference", "algorithm", "u_max", "du_max", "diverge_after", "diverge_policy"};
+// What an axis learned in a group keeps (the learning keys are the group's).
+const std::vector<std::string> grouped_axis_keys = {"name",   "reference",     "u_max",
+                                                    "du_max", "diverge_after", "diverge_policy"};
 const std::vector<std::string> kalman_keys = {"model",   "zeta",    "weight_filter",
                                               "p0",      "r_n",     "r_delta_d",
                                               "delta_g", "backend", "constraints"};
@@ -138,7 +141,7 @@ class Reader {
   /// Checks a mapping's keys: each known, each once, and applicable (allowed).
   void check_keys(const YAML::Node& map, const std::string& path,
                   const std::vector<std::string>& allowed, const std::vector<std::string>& known,
-                  const std::string& why_not) const {
+                  const std::string& why_not, const std::string& subject = "this axis") const {
     std::set<std::string> seen;
     for (auto it = map.begin(); it != map.end(); ++it) {
       const YAML::Node key = it->first;
@@ -152,7 +155,7 @@ class Reader {
         // compare, but never silently.
         if (warnings_)
           warnings_->push_back(source_ + ":" + std::to_string(line_of(key)) + ": " + full +
-                               ": ignored, " + why_not_for(k, why_not));
+                               ": ignored, " + why_not_for(k, why_not, subject));
         continue;
       }
       std::string best;
@@ -168,14 +171,16 @@ class Reader {
     }
   }
 
-  std::string why_not_for(const std::string& key, const std::string& algorithm) const {
+  std::string why_not_for(const std::string& key, const std::string& algorithm,
+                          const std::string& subject) const {
     std::vector<std::string> users;
     for (AlgorithmKind kind : all_algorithms) {
       const std::vector<std::string> keys = keys_of(kind);
-      if (std::find(keys.begin(), keys.end(), key) != keys.end())
+      if (std::find(keys.begin(), keys.end(), key) != keys.end() ||
+          (key == "gain_structure" && is_kalman(kind)))  // a group's key
         users.emplace_back(to_string(kind));
     }
-    const std::string tail = " and this axis uses " + algorithm;
+    const std::string tail = " and " + subject + " uses " + algorithm;
     if (users == std::vector<std::string>{"adaptive", "fixed_gain", "kalman"})
       return "it applies only to the Kalman-filter algorithms (adaptive, fixed_gain, kalman)" +
              tail;
@@ -403,6 +408,13 @@ std::vector<std::string> Job::axis_names() const {
   return out;
 }
 
+std::optional<std::size_t> Job::group_of(std::size_t axis) const {
+  for (std::size_t g = 0; g < groups.size(); ++g)
+    for (int a : groups[g].axes)
+      if (static_cast<std::size_t>(a) == axis) return g;
+  return std::nullopt;
+}
+
 namespace {
 
 /// Where a YAML document starts and where its first node is (an event handler that builds
@@ -506,28 +518,26 @@ int parse_top_level(const Reader& r, const YAML::Node& root, Job& job) {
   return diverge_default;
 }
 
-/// G(q) of a Kalman-family axis: num, den, and a stable model (poles inside the unit circle).
-void parse_model(const Reader& r, const YAML::Node& ax, const std::string& path, AxisSpec& a) {
-  const std::string mk = path + ".model";
-  if (!ax["model"])
-    r.fail(ax, mk,
-           "missing key 'model', expected G(q) as {num: [...], den: [...]} in powers of q^-1");
-  const YAML::Node m = ax["model"];
+/// One transfer function {num, den} at key mk (den defaults to [1]): den[0] != 0 and every pole
+/// inside the unit circle; a numerator of zeros only when allow_zero (a group's off-diagonal
+/// entry of a decoupled pair).
+void parse_transfer_function(const Reader& r, const YAML::Node& m, const std::string& mk,
+                             bool allow_zero, std::vector<double>& num, std::vector<double>& den) {
   r.require_map(m, mk, "{num: [0.0, 0.1], den: [1.0, -0.9]}");
   r.check_keys(m, mk, model_keys, model_keys, "");
   if (!m["num"])
     r.fail(m, mk + ".num", "missing key, expected the numerator coefficients in powers of q^-1");
-  a.num = r.numbers(m["num"], mk + ".num");
+  num = r.numbers(m["num"], mk + ".num");
   if (m["den"])
-    a.den = r.numbers(m["den"], mk + ".den");
+    den = r.numbers(m["den"], mk + ".den");
   else
-    a.den = {1.0};
-  if (a.den[0] == 0.0) r.fail(m["den"], mk + ".den", "leading coefficient 0, expected den[0] != 0");
-  if (std::all_of(a.num.begin(), a.num.end(), [](double c) { return c == 0.0; }))
+    den = {1.0};
+  if (den[0] == 0.0) r.fail(m["den"], mk + ".den", "leading coefficient 0, expected den[0] != 0");
+  if (!allow_zero && std::all_of(num.begin(), num.end(), [](double c) { return c == 0.0; }))
     r.fail(m["num"], mk + ".num",
            "all coefficients are 0, expected a model with a nonzero numerator");
   // An unstable model makes the lifted G (and every u_{k+1}) overflow.
-  const Eigen::VectorXcd poles = model_poles(a.den);
+  const Eigen::VectorXcd poles = model_poles(den);
   for (Eigen::Index i = 0; i < poles.size(); ++i)
     if (!(std::abs(poles[i]) < 1.0))
       r.fail(m["den"], mk + ".den",
@@ -536,11 +546,66 @@ void parse_model(const Reader& r, const YAML::Node& ax, const std::string& path,
                  "|q| < 1)");
 }
 
+/// G(q) of a Kalman-family axis: num, den, and a stable model (poles inside the unit circle).
+void parse_model(const Reader& r, const YAML::Node& ax, const std::string& path, AxisSpec& a) {
+  const std::string mk = path + ".model";
+  if (!ax["model"])
+    r.fail(ax, mk,
+           "missing key 'model', expected G(q) as {num: [...], den: [...]} in powers of q^-1");
+  parse_transfer_function(r, ax["model"], mk, false, a.num, a.den);
+}
+
+/// The keys of the Kalman-filter algorithms besides the model (an axis's or a group's): zeta,
+/// weight_filter, p0, r_n (unless the caller reads it), r_delta_d, delta_g, kappa (fixed_gain),
+/// backend. Each range is the library's (KalmanOptions::validate, LqWeights::validate).
+void parse_kalman_keys(const Reader& r, const YAML::Node& ax, const std::string& path,
+                       bool with_r_n, AxisSpec& a) {
+  auto kalman = [](auto set) {
+    return [set](double v) {
+      ilc::KalmanOptions o;
+      set(o, v);
+      o.validate();
+    };
+  };
+  auto weights = [](auto set) {
+    return [set](double v) {
+      ilc::LqWeights w;
+      set(w, v);
+      w.validate(2);
+    };
+  };
+  if (ax["zeta"])
+    a.zeta = r.library_checked(ax["zeta"], path + ".zeta",
+                               weights([](ilc::LqWeights& w, double v) { w.zeta = v; }));
+  if (ax["weight_filter"]) a.weight_filter = r.filter(ax["weight_filter"], path + ".weight_filter");
+  if (ax["p0"])
+    a.p0 = r.library_checked(ax["p0"], path + ".p0",
+                             kalman([](ilc::KalmanOptions& o, double v) { o.p0 = v; }));
+  if (with_r_n && ax["r_n"])
+    a.r_n = r.library_checked(ax["r_n"], path + ".r_n",
+                              kalman([](ilc::KalmanOptions& o, double v) { o.r_n = v; }));
+  if (ax["r_delta_d"])
+    a.r_delta_d =
+        r.library_checked(ax["r_delta_d"], path + ".r_delta_d",
+                          kalman([](ilc::KalmanOptions& o, double v) { o.r_delta_d = v; }));
+  if (ax["delta_g"])
+    a.delta_g = r.library_checked(ax["delta_g"], path + ".delta_g",
+                                  weights([](ilc::LqWeights& w, double v) { w.delta_g = v; }));
+  if (ax["kappa"] && a.algorithm == AlgorithmKind::fixed_gain)
+    a.kappa =
+        r.library_checked(ax["kappa"], path + ".kappa", kalman([](ilc::KalmanOptions& o, double v) {
+                            o.rule = ilc::GainRule::fixed;
+                            o.kappa = v;
+                          }));
+  if (ax["backend"]) a.backend = parse_backend(r, ax["backend"], path + ".backend");
+}
+
 /// The keys of norm_optimal, gradient, inverse and pd (docs/algorithms.md). Each range is the
 /// library's (NormOptimalOptions, GradientOptions, InverseIlc, PdOptions).
 void parse_family(const Reader& r, const YAML::Node& ax, const std::string& path, const Job& job,
-                  AxisSpec& a) {
-  if (needs_model(a.algorithm) || (a.algorithm == AlgorithmKind::model_free && ax["model"]))
+                  AxisSpec& a, bool with_model = true) {
+  if (with_model &&
+      (needs_model(a.algorithm) || (a.algorithm == AlgorithmKind::model_free && ax["model"])))
     parse_model(r, ax, path, a);
   if (ax["backend"]) a.backend = parse_backend(r, ax["backend"], path + ".backend");
   if (ax["q_filter"]) a.q_filter = r.filter(ax["q_filter"], path + ".q_filter");
@@ -699,8 +764,34 @@ ilc::QpOptions qp_options(const AxisSpec& a, Eigen::Index n) {
   return o;
 }
 
+/// Which group an axis is listed in, from a first look at `groups:` before the axes are read
+/// (the groups themselves are validated after the axes).
+struct GroupedAxis {
+  std::size_t group = 0;
+  std::string group_name;  ///< as written (may be empty: the group's own check reports it)
+  std::string where() const {
+    const std::string index = "groups[" + std::to_string(group) + "]";
+    return group_name.empty() ? index : "group " + group_name + " (" + index + ")";
+  }
+};
+using GroupedAxes = std::map<std::string, GroupedAxis>;
+
+GroupedAxes grouped_axes(const YAML::Node& root) {
+  GroupedAxes out;
+  const YAML::Node groups = root["groups"];
+  if (!groups || !groups.IsSequence()) return out;
+  for (std::size_t i = 0; i < groups.size(); ++i) {
+    const YAML::Node g = groups[i];
+    if (!g.IsMap() || !g["axes"] || !g["axes"].IsSequence()) continue;
+    const std::string name = g["name"] && g["name"].IsScalar() ? g["name"].Scalar() : "";
+    for (const YAML::Node& axis : g["axes"])
+      if (axis.IsScalar()) out.emplace(axis.Scalar(), GroupedAxis{i, name});  // the first group
+  }
+  return out;
+}
+
 AxisSpec parse_axis(const Reader& r, const YAML::Node& ax, std::size_t i, const Job& job,
-                    int diverge_default) {
+                    int diverge_default, const GroupedAxes& groups) {
   std::vector<std::string> all_axis_keys = common_axis_keys;
   for (AlgorithmKind kind : all_algorithms)
     for (const std::string& k : keys_of(kind))
@@ -725,58 +816,39 @@ AxisSpec parse_axis(const Reader& r, const YAML::Node& ax, std::size_t i, const 
       r.fail(ax["name"], path + ".name",
              "axis name '" + a.name + "' used twice, expected unique names");
   a.label = path + " (" + a.name + ")";
-  if (ax["algorithm"]) a.algorithm = parse_algorithm(r, ax["algorithm"], path + ".algorithm");
+  const auto group = groups.find(a.name);
+  const bool grouped = group != groups.end();
+  if (grouped) {
+    // A learning key here would be ignored or contradict the group's: refused, naming the group.
+    for (auto it = ax.begin(); it != ax.end(); ++it) {
+      const std::string k = it->first.IsScalar() ? it->first.Scalar() : std::string();
+      if (std::find(grouped_axis_keys.begin(), grouped_axis_keys.end(), k) ==
+              grouped_axis_keys.end() &&
+          std::find(all_axis_keys.begin(), all_axis_keys.end(), k) != all_axis_keys.end())
+        r.fail(
+            it->first, a.label + ": " + k,
+            "the axis is learned in " + group->second.where() + ", expected the key on the group");
+    }
+    r.check_keys(ax, path, grouped_axis_keys, grouped_axis_keys, "");
+  } else if (ax["algorithm"]) {
+    a.algorithm = parse_algorithm(r, ax["algorithm"], path + ".algorithm");
+  }
 
-  std::vector<std::string> allowed = common_axis_keys;
   const bool kalman_family = is_kalman(a.algorithm);
-  for (const std::string& k : keys_of(a.algorithm)) allowed.push_back(k);
-  r.check_keys(ax, path, allowed, all_axis_keys, std::string(to_string(a.algorithm)));
+  if (!grouped) {
+    std::vector<std::string> allowed = common_axis_keys;
+    for (const std::string& k : keys_of(a.algorithm)) allowed.push_back(k);
+    r.check_keys(ax, path, allowed, all_axis_keys, std::string(to_string(a.algorithm)));
+  }
   for (auto it = ax.begin(); it != ax.end(); ++it)
     a.key_lines[it->first.Scalar()] = line_of(it->first);
 
   if (ax["reference"]) a.reference = r.text(ax["reference"], path + ".reference");
-  if (kalman_family) {
+  if (grouped) {
+    // The learning keys are the group's; nothing else is read here.
+  } else if (kalman_family) {
     parse_model(r, ax, path, a);
-    // Each range is the library's (KalmanOptions::validate, LqWeights::validate).
-    auto kalman = [](auto set) {
-      return [set](double v) {
-        ilc::KalmanOptions o;
-        set(o, v);
-        o.validate();
-      };
-    };
-    auto weights = [](auto set) {
-      return [set](double v) {
-        ilc::LqWeights w;
-        set(w, v);
-        w.validate(2);
-      };
-    };
-    if (ax["zeta"])
-      a.zeta = r.library_checked(ax["zeta"], path + ".zeta",
-                                 weights([](ilc::LqWeights& w, double v) { w.zeta = v; }));
-    if (ax["weight_filter"])
-      a.weight_filter = r.filter(ax["weight_filter"], path + ".weight_filter");
-    if (ax["p0"])
-      a.p0 = r.library_checked(ax["p0"], path + ".p0",
-                               kalman([](ilc::KalmanOptions& o, double v) { o.p0 = v; }));
-    if (ax["r_n"])
-      a.r_n = r.library_checked(ax["r_n"], path + ".r_n",
-                                kalman([](ilc::KalmanOptions& o, double v) { o.r_n = v; }));
-    if (ax["r_delta_d"])
-      a.r_delta_d =
-          r.library_checked(ax["r_delta_d"], path + ".r_delta_d",
-                            kalman([](ilc::KalmanOptions& o, double v) { o.r_delta_d = v; }));
-    if (ax["delta_g"])
-      a.delta_g = r.library_checked(ax["delta_g"], path + ".delta_g",
-                                    weights([](ilc::LqWeights& w, double v) { w.delta_g = v; }));
-    if (ax["kappa"] && a.algorithm == AlgorithmKind::fixed_gain)
-      a.kappa = r.library_checked(ax["kappa"], path + ".kappa",
-                                  kalman([](ilc::KalmanOptions& o, double v) {
-                                    o.rule = ilc::GainRule::fixed;
-                                    o.kappa = v;
-                                  }));
-    if (ax["backend"]) a.backend = parse_backend(r, ax["backend"], path + ".backend");
+    parse_kalman_keys(r, ax, path, true, a);
   } else if (a.algorithm != AlgorithmKind::traditional) {
     parse_family(r, ax, path, job, a);
   } else {
@@ -823,8 +895,281 @@ AxisSpec parse_axis(const Reader& r, const YAML::Node& ax, std::size_t i, const 
       r.fail(ax["diverge_policy"], path + ".diverge_policy",
              "unknown policy '" + escape_for_message(policy) + "', expected warn or refuse");
   }
-  if (ax["constraints"] && takes_constraints(a.algorithm)) parse_constraints(r, ax, path, a);
+  if (!grouped && ax["constraints"] && takes_constraints(a.algorithm))
+    parse_constraints(r, ax, path, a);
   return a;
+}
+
+// ---- groups: coupled axes learned together (issue 15) ---------------------------------------
+
+const std::vector<AlgorithmKind> group_algorithms = {
+    AlgorithmKind::adaptive, AlgorithmKind::fixed_gain, AlgorithmKind::kalman,
+    AlgorithmKind::norm_optimal, AlgorithmKind::gradient};
+const std::vector<std::string> group_model_keys = {"transfer", "A", "B", "C", "D"};
+
+/// The keys of a group learned by `kind` (besides name, axes, algorithm): the axis's keys of
+/// that algorithm without constraints, and gain_structure for the Kalman-filter algorithms.
+std::vector<std::string> group_keys_of(AlgorithmKind kind) {
+  std::vector<std::string> out = {"name", "axes", "algorithm"};
+  for (const std::string& k : keys_of(kind))
+    if (k != "constraints") out.push_back(k);
+  if (is_kalman(kind)) out.push_back("gain_structure");
+  return out;
+}
+
+/// A matrix written as a list of rows of numbers, every row of the same length.
+ilc::Matrix parse_matrix(const Reader& r, const YAML::Node& node, const std::string& key) {
+  if (!node.IsSequence() || node.size() == 0 || !node[0].IsSequence())
+    r.fail(node, key,
+           "got " + r.shown(node) + ", expected a matrix as a list of rows like [[1, 0], [0, 1]]");
+  const auto rows = static_cast<Eigen::Index>(node.size());
+  const auto cols = static_cast<Eigen::Index>(node[0].size());
+  ilc::Matrix M(rows, cols);
+  for (std::size_t i = 0; i < node.size(); ++i) {
+    const std::string rk = key + "[" + std::to_string(i) + "]";
+    const std::vector<double> row = r.numbers(node[i], rk);
+    if (static_cast<Eigen::Index>(row.size()) != cols)
+      r.fail(node[i], rk,
+             "row " + std::to_string(i) + " has " + std::to_string(row.size()) +
+                 " entries, expected " + std::to_string(cols) + " (as row 0)");
+    for (Eigen::Index j = 0; j < cols; ++j)
+      M(static_cast<Eigen::Index>(i), j) = row[static_cast<std::size_t>(j)];
+  }
+  return M;
+}
+
+/// `model:` of a group of m axes: {transfer: m x m entries {num, den}} or a discrete state
+/// space {A, B, C, D} (D optional, zeros), as a TransferMatrix.
+ilc::TransferMatrix parse_group_model(const Reader& r, const YAML::Node& g, const std::string& path,
+                                      int m) {
+  const std::string mk = path + ".model";
+  const std::string ms = std::to_string(m);
+  if (!g["model"])
+    r.fail(g, mk,
+           "missing key 'model', expected {transfer: [[{num, den}, ...], ...]} (" + ms + " x " +
+               ms + ", rows are outputs) or a state space {A, B, C, D}");
+  const YAML::Node model = g["model"];
+  r.require_map(model, mk, "{transfer: [[{num: [0, 0.1], den: [1, -0.9]}, {num: [0]}], ...]}");
+  r.check_keys(model, mk, group_model_keys, group_model_keys, "");
+  const bool state_space = model["A"] || model["B"] || model["C"] || model["D"];
+  if (model["transfer"] && state_space)
+    r.fail(model, mk, "both transfer and a state space given, expected one of the two");
+  if (model["transfer"]) {
+    const YAML::Node T = model["transfer"];
+    const std::string tk = mk + ".transfer";
+    if (!T.IsSequence() || T.size() != static_cast<std::size_t>(m))
+      r.fail(T, tk,
+             "got " + (T.IsSequence() ? std::to_string(T.size()) + " rows" : r.shown(T)) +
+                 ", expected " + ms + " rows (one per axis of the group; rows are outputs)");
+    std::vector<std::vector<ilc::TransferFunction>> entries(static_cast<std::size_t>(m));
+    for (std::size_t i = 0; i < T.size(); ++i) {
+      const std::string rk = tk + "[" + std::to_string(i) + "]";
+      if (!T[i].IsSequence() || T[i].size() != static_cast<std::size_t>(m))
+        r.fail(T[i], rk,
+               "got " +
+                   (T[i].IsSequence() ? std::to_string(T[i].size()) + " entries" : r.shown(T[i])) +
+                   ", expected " + ms + " entries (one per axis of the group; columns are inputs)");
+      bool all_zero = true;
+      for (std::size_t j = 0; j < T[i].size(); ++j) {
+        std::vector<double> num, den;
+        parse_transfer_function(r, T[i][j], rk + "[" + std::to_string(j) + "]", true, num, den);
+        all_zero =
+            all_zero && std::all_of(num.begin(), num.end(), [](double c) { return c == 0.0; });
+        entries[i].emplace_back(std::move(num), std::move(den));
+      }
+      if (all_zero)
+        r.fail(T[i], rk,
+               "every numerator of row " + std::to_string(i) +
+                   " is 0, expected each output driven by at least one input");
+    }
+    return ilc::TransferMatrix(std::move(entries));
+  }
+  if (!state_space)
+    r.fail(model, mk, "no transfer and no state space, expected transfer or A, B, C (and D)");
+  for (const char* required : {"A", "B", "C"})
+    if (!model[required])
+      r.fail(model, mk + "." + required,
+             "missing key, expected the state-space matrix " + std::string(required) +
+                 " (x(t+1) = A x(t) + B u(t), y(t) = C x(t) + D u(t))");
+  const ilc::Matrix A = parse_matrix(r, model["A"], mk + ".A");
+  const ilc::Matrix B = parse_matrix(r, model["B"], mk + ".B");
+  const ilc::Matrix C = parse_matrix(r, model["C"], mk + ".C");
+  const Eigen::Index states = A.rows(), axes = m;
+  auto size = [&](const char* name, const ilc::Matrix& M, Eigen::Index rows, Eigen::Index cols,
+                  const std::string& why) {
+    if (M.rows() != rows || M.cols() != cols)
+      r.fail(model[name], mk + "." + name,
+             "is " + std::to_string(M.rows()) + " x " + std::to_string(M.cols()) + ", expected " +
+                 std::to_string(rows) + " x " + std::to_string(cols) + " (" + why + ")");
+  };
+  size("A", A, states, states, "square");
+  size("B", B, states, axes, "the states of A by one input per axis");
+  size("C", C, axes, states, "one output per axis by the states of A");
+  ilc::Matrix D = ilc::Matrix::Zero(axes, axes);
+  if (model["D"]) {
+    D = parse_matrix(r, model["D"], mk + ".D");
+    size("D", D, axes, axes, "one output per axis by one input per axis");
+  }
+  // The poles of every entry are the eigenvalues of A.
+  const Eigen::VectorXcd eig = Eigen::EigenSolver<ilc::Matrix>(A, false).eigenvalues();
+  for (Eigen::Index i = 0; i < eig.size(); ++i)
+    if (!(std::abs(eig[i]) < 1.0))
+      r.fail(model["A"], mk + ".A",
+             "eigenvalue " + format_complex(eig[i]) + " (|eigenvalue| " +
+                 format_number(std::abs(eig[i])) +
+                 ") is on or outside the unit circle, expected a stable system (every eigenvalue "
+                 "of A inside |z| < 1)");
+  try {
+    return ilc::TransferMatrix::from_state_space(A, B, C, D);
+  } catch (const ilc::InvalidArgument& e) {
+    r.fail(model, mk, e.what());
+  }
+}
+
+GroupSpec parse_group(const Reader& r, const YAML::Node& g, std::size_t index, Job& job,
+                      std::vector<int>& owner) {
+  const std::string path = "groups[" + std::to_string(index) + "]";
+  r.require_map(g, path, "{name: arm, axes: [joint2, joint3], model: {transfer: [[...], [...]]}}");
+  GroupSpec s;
+  s.line = line_of(g);
+  if (!g["name"]) r.fail(g, path, "missing key 'name', expected the group's name");
+  s.name = r.text(g["name"], path + ".name");
+  for (const GroupSpec& other : job.groups)
+    if (other.name == s.name)
+      r.fail(g["name"], path + ".name",
+             "group name '" + escape_for_message(s.name) + "' used twice, expected unique names");
+  s.label = path + " (" + s.name + ")";
+  AxisSpec& a = s.design;
+  if (g["algorithm"]) {
+    a.algorithm = parse_algorithm(r, g["algorithm"], path + ".algorithm");
+    if (std::find(group_algorithms.begin(), group_algorithms.end(), a.algorithm) ==
+        group_algorithms.end())
+      r.fail(g["algorithm"], path + ".algorithm",
+             "'" + std::string(to_string(a.algorithm)) +
+                 "' is not available for a group, expected adaptive, fixed_gain, kalman, "
+                 "norm_optimal or gradient for a group");
+  }
+  // Keys that belong elsewhere get a message that says where.
+  for (auto it = g.begin(); it != g.end(); ++it) {
+    const std::string k = it->first.IsScalar() ? it->first.Scalar() : std::string();
+    if (std::find(grouped_axis_keys.begin(), grouped_axis_keys.end(), k) !=
+            grouped_axis_keys.end() &&
+        k != "name")
+      r.fail(it->first, path + "." + k,
+             "a key of each axis, expected it on the group's axes (under axes:)");
+    if (k == "constraints")
+      r.fail(it->first, path + "." + k,
+             "a group takes no constraints yet, expected u_max / du_max on its axes (the safety "
+             "clamp) or the group's axes learned alone");
+  }
+  std::vector<std::string> known;
+  for (AlgorithmKind kind : group_algorithms)
+    for (const std::string& k : group_keys_of(kind))
+      if (std::find(known.begin(), known.end(), k) == known.end()) known.push_back(k);
+  r.check_keys(g, path, group_keys_of(a.algorithm), known, std::string(to_string(a.algorithm)),
+               "this group");
+  for (auto it = g.begin(); it != g.end(); ++it)
+    s.key_lines[it->first.Scalar()] = line_of(it->first);
+
+  // axes: names from `axes:`, at least 2, each in at most one group.
+  const std::string ak = path + ".axes";
+  if (!g["axes"]) r.fail(g, ak, "missing key, expected the list of the group's axes by name");
+  const YAML::Node axes = g["axes"];
+  if (!axes.IsSequence())
+    r.fail(axes, ak,
+           "got " + r.shown(axes) + ", expected a list of axis names like [joint2, joint3]");
+  if (axes.size() < 2)
+    r.fail(axes, ak,
+           "got " + std::to_string(axes.size()) +
+               " axes, expected at least 2 (a group couples axes; an axis alone is learned "
+               "outside every group)");
+  const auto names = job.axis_names();
+  for (std::size_t j = 0; j < axes.size(); ++j) {
+    const std::string key = ak + "[" + std::to_string(j) + "]";
+    const std::string name = r.text(axes[j], key);
+    const auto found = std::find(names.begin(), names.end(), name);
+    if (found == names.end())
+      r.fail(axes[j], key,
+             "unknown axis '" + escape_for_message(name) + "', expected one of: " + list(names));
+    const int axis = static_cast<int>(found - names.begin());
+    if (std::find(s.axes.begin(), s.axes.end(), axis) != s.axes.end())
+      r.fail(axes[j], key, "axis " + name + " listed twice, expected each axis once");
+    if (owner[static_cast<std::size_t>(axis)] >= 0) {
+      const GroupSpec& other =
+          job.groups[static_cast<std::size_t>(owner[static_cast<std::size_t>(axis)])];
+      r.fail(axes[j], key,
+             "axis " + name + " is in group " + other.name + " (" +
+                 other.label.substr(0, other.label.find(' ')) +
+                 ") already, expected each axis in at most one group");
+    }
+    s.axes.push_back(axis);
+  }
+  const int m = static_cast<int>(s.axes.size());
+  s.model = parse_group_model(r, g, path, m);
+
+  a.name = s.name;
+  a.label = s.label;
+  a.line = s.line;
+  a.key_lines = s.key_lines;
+  if (is_kalman(a.algorithm)) {
+    if (g["gain_structure"]) {
+      const std::string gs = r.text(g["gain_structure"], path + ".gain_structure");
+      if (gs == "per_output")
+        s.gain_structure = ilc::GainStructure::per_output;
+      else if (gs == "scalar")
+        s.gain_structure = ilc::GainStructure::scalar;
+      else
+        r.fail(g["gain_structure"], path + ".gain_structure",
+               "unknown gain structure '" + escape_for_message(gs) +
+                   "', expected per_output (one gain per output) or scalar (one gain for the "
+                   "group)");
+    }
+    parse_kalman_keys(r, g, path, false, a);
+    if (g["r_n"]) {
+      const YAML::Node rn = g["r_n"];
+      auto one = [&](const YAML::Node& node, const std::string& key) {
+        return r.library_checked(node, key, [](double v) {
+          ilc::KalmanOptions o;
+          o.r_n = v;
+          o.validate();
+        });
+      };
+      s.r_n.clear();
+      if (rn.IsSequence()) {
+        if (s.gain_structure == ilc::GainStructure::scalar)
+          r.fail(rn, path + ".r_n",
+                 "a list with gain_structure scalar, expected one value (the scalar gain has one "
+                 "r_n; per_output takes one per output)");
+        if (rn.size() != static_cast<std::size_t>(m))
+          r.fail(rn, path + ".r_n",
+                 "got " + std::to_string(rn.size()) + " values, expected one value or " +
+                     std::to_string(m) + " (one per output)");
+        for (std::size_t i = 0; i < rn.size(); ++i)
+          s.r_n.push_back(one(rn[i], path + ".r_n[" + std::to_string(i) + "]"));
+      } else {
+        s.r_n.push_back(one(rn, path + ".r_n"));
+      }
+      a.r_n = s.r_n.front();
+    }
+  } else {
+    parse_family(r, g, path, job, a, false);
+  }
+  return s;
+}
+
+void parse_groups(const Reader& r, const YAML::Node& groups, Job& job) {
+  if (!groups.IsSequence())
+    r.fail(groups, "groups", "got " + r.shown(groups) + ", expected a list of groups");
+  std::vector<int> owner(job.axes.size(), -1);
+  for (std::size_t i = 0; i < groups.size(); ++i) {
+    GroupSpec s = parse_group(r, groups[i], i, job, owner);
+    for (int axis : s.axes) {
+      owner[static_cast<std::size_t>(axis)] = static_cast<int>(i);
+      // The axis reports its group's algorithm (the store's column, `ilc check`).
+      job.axes[static_cast<std::size_t>(axis)].algorithm = s.design.algorithm;
+    }
+    job.groups.push_back(std::move(s));
+  }
 }
 
 }  // namespace
@@ -844,8 +1189,10 @@ Job parse_job(const std::string& yaml_text, const std::string& source) {
   const YAML::Node axes = root["axes"];
   if (!axes.IsSequence() || axes.size() == 0)
     r.fail(axes, "axes", "got " + r.shown(axes) + ", expected a non-empty list of axes");
+  const GroupedAxes grouped = grouped_axes(root);
   for (std::size_t i = 0; i < axes.size(); ++i)
-    job.axes.push_back(parse_axis(r, axes[i], i, job, diverge_default));
+    job.axes.push_back(parse_axis(r, axes[i], i, job, diverge_default, grouped));
+  if (root["groups"]) parse_groups(r, root["groups"], job);
   // A model_free axis alternates nominal and adjoint trials, and a trial is one run of the
   // whole machine: every axis must take part in the same protocol (docs/job-file.md).
   const auto mf = std::find_if(job.axes.begin(), job.axes.end(), [](const AxisSpec& a) {
@@ -956,6 +1303,80 @@ std::unique_ptr<ilc::LearningAlgorithm> make_algorithm(const Job& job, const Axi
                   ": out of memory building the design for " + std::to_string(n) + " samples" +
                   (a.backend == ilc::Backend::dense
                        ? " (backend dense forms n x n matrices; use backend: auto)"
+                       : ""));
+  }
+}
+
+std::unique_ptr<ilc::LearningAlgorithm> make_group_algorithm(const Job& job,
+                                                             const GroupSpec& group) {
+  const Eigen::Index n = job.samples;
+  const int m = static_cast<int>(group.axes.size());
+  const AxisSpec& a = group.design;
+  const std::string where = job.source + ":" + std::to_string(group.line) + ": " + group.label;
+  try {
+    if (!group.model) throw ilc::InvalidArgument("the group has no model");
+    const ilc::TransferMatrix& G = *group.model;
+    if (a.backend == ilc::Backend::dense && m * n > max_dense_samples)
+      throw InputError(where + ": backend dense at " + std::to_string(m) + " axes x " +
+                       std::to_string(n) + " samples = " + std::to_string(m * n) +
+                       " stacked samples, expected at most " + std::to_string(max_dense_samples) +
+                       " (its O((m n)^3) design of m n x m n matrices would be redone on every "
+                       "update); use backend: structured (or auto), the O(n) backend of the same "
+                       "learning");
+    const bool dense = a.backend == ilc::Backend::dense;
+    if (is_kalman(a.algorithm)) {
+      ilc::MimoLqWeights w;
+      w.zeta = a.zeta;
+      if (a.weight_filter)
+        w.H = {ilc::butterworth(a.weight_filter->order, a.weight_filter->cutoff)};
+      w.delta_g = a.delta_g;
+      ilc::MimoKalmanOptions o;
+      o.rule = a.algorithm == AlgorithmKind::adaptive     ? ilc::GainRule::adaptive
+               : a.algorithm == AlgorithmKind::fixed_gain ? ilc::GainRule::fixed
+                                                          : ilc::GainRule::kalman;
+      o.gain = group.gain_structure;
+      o.p0 = a.p0;
+      o.r_n = group.r_n;
+      o.r_delta_d = a.r_delta_d;
+      o.kappa = a.kappa;
+      return std::make_unique<ilc::MimoKalmanIlc>(ilc::make_mimo_lq(G, w, n, a.backend), o);
+    }
+    switch (a.algorithm) {
+      case AlgorithmKind::norm_optimal: {
+        ilc::NormOptimalOptions o;
+        o.error_weight = a.error_weight;
+        o.input_weight = a.input_weight;
+        o.change_weight = a.change_weight;
+        if (a.weight_filter)
+          o.weight_filter = ilc::butterworth(a.weight_filter->order, a.weight_filter->cutoff);
+        return std::make_unique<ilc::NormOptimalIlc>(ilc::make_norm_optimal(G, o, n, a.backend));
+      }
+      case AlgorithmKind::gradient: {
+        ilc::SignalOperatorPtr Q;
+        if (a.q_filter) {
+          const ilc::TransferFunction H = ilc::butterworth(a.q_filter->order, a.q_filter->cutoff);
+          Q = ilc::channelwise(dense ? ilc::matrix_operator(ilc::zero_phase_matrix(H, n))
+                                     : ilc::zero_phase_filter(H, n),
+                               m);
+        }
+        ilc::GradientOptions o;
+        o.rule = a.step ? ilc::StepRule::fixed : ilc::StepRule::steepest;
+        o.beta = a.step.value_or(1.0);
+        return std::make_unique<ilc::GradientIlc>(ilc::make_model_operator(G, n, a.backend), o,
+                                                  std::move(Q));
+      }
+      default:
+        break;
+    }
+    throw ilc::InvalidArgument("algorithm " + std::string(to_string(a.algorithm)) +
+                               " is not available for a group");
+  } catch (const ilc::InvalidArgument& e) {
+    throw InputError(where + ": " + e.what());
+  } catch (const std::bad_alloc&) {
+    throw Failure(where + ": out of memory building the design for " + std::to_string(m) +
+                  " axes of " + std::to_string(n) + " samples" +
+                  (a.backend == ilc::Backend::dense
+                       ? " (backend dense forms m n x m n matrices; use backend: auto)"
                        : ""));
   }
 }
