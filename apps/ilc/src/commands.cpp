@@ -12,6 +12,7 @@
 #include <functional>
 #include <ilc/axis.hpp>
 #include <ilc/design.hpp>
+#include <ilc/group.hpp>
 #include <ilc/parallel.hpp>
 #include <ilc/types.hpp>
 #include <ostream>
@@ -220,6 +221,62 @@ struct AxisOutcome {
   std::string timing;     ///< ILC_TIMING line, printed after the join
 };
 
+/// Nothing non-finite is ever recorded or sent to a machine: the Failure that says so for axis
+/// `name` (learned alone, or in `group` when that is not empty).
+[[noreturn]] void not_finite_failure(const std::string& name, const std::string& group,
+                                     const VectorXd& measured, const std::string& measured_name,
+                                     const std::string& what, const std::string& value) {
+  Eigen::Index at = 0;
+  const double largest = measured.size() ? measured.cwiseAbs().maxCoeff(&at) : 0.0;
+  throw Failure("axis " + name + (group.empty() ? "" : " (group " + group + ")") +
+                ": the learning step gave a non-finite " + what + " (" + value +
+                "): the measured data (largest |y| " + format_number(largest) + " at sample " +
+                std::to_string(at) + " of " + measured_name +
+                ") or the model make the step overflow; nothing recorded, the output " +
+                "file is unchanged");
+}
+
+/// Checks that the report, u_{k+1} (as computed and after the limits) and the next state of an
+/// axis are finite; `fail(what, value)` reports the first that is not.
+template <class Fail>
+void check_finite_result(const ilc::TrialReport& report, const ilc::LearningState& next,
+                         const VectorXd& output, Fail&& fail) {
+  auto check_vector = [&](const VectorXd& v, const std::string& what) {
+    const Eigen::Index t = first_non_finite(v);
+    if (t >= 0) fail(what + " at sample " + std::to_string(t), format_number(v[t]));
+  };
+  auto check_value = [&](const std::optional<double>& v, const std::string& what) {
+    if (v && !std::isfinite(*v)) fail(what, format_number(*v));
+  };
+  const std::string k1 = std::to_string(report.iteration + 1);
+  check_value(report.kappa, "kappa_k");
+  check_value(report.p, "p_k");
+  check_value(report.r_delta, "r_delta_k");
+  check_value(report.norm_inf, "|z|_inf");
+  check_value(report.norm_2, "|z|_2");
+  check_vector(next.u, "u_" + k1);
+  check_vector(output, "u_" + k1 + " after the limits");
+  check_vector(next.z_hat, "z_hat_" + k1);
+  check_value(next.p, "p_" + k1);
+  if (next.P.size() && !next.P.allFinite())
+    fail("covariance P_" + k1, std::string("not all entries finite"));
+}
+
+/// "axis a: u_5 changes by more than du_max 0.1 at 3 samples (largest |u| ..., ...)".
+std::string clip_note(const AxisSpec& ax, const ilc::ClipReport& c, const std::string& next) {
+  std::ostringstream s;
+  s << "axis " << ax.name << ": u_" << next;
+  if (c.du_clipped)
+    s << " changes by more than du_max " << format_number(*ax.du_max) << " at " << c.du_clipped
+      << " samples";
+  if (c.du_clipped && c.u_clipped) s << " and";
+  if (c.u_clipped)
+    s << " exceeds u_max " << format_number(*ax.u_max) << " at " << c.u_clipped << " samples";
+  s << " (largest |u| " << format_number(c.largest_u) << ", largest change "
+    << format_number(c.largest_change) << ")";
+  return s.str();
+}
+
 /// Learns one axis from trial k through the library's ilc::AxisLearner (z = y - r, the
 /// applied-input decision, the step, the input limits, the divergence watchdog), then checks
 /// that u_{k+1} and the next state are finite. Pure: reads and writes no file and no stream.
@@ -270,13 +327,7 @@ AxisOutcome learn_axis(const Job& job, const AxisSpec& ax, AxisRecord* previous,
   r.measured = std::move(measured);
   // Nothing non-finite is ever recorded or sent to a machine.
   auto not_finite = [&](const std::string& what, const std::string& value) {
-    Eigen::Index at = 0;
-    const double largest = r.measured.size() ? r.measured.cwiseAbs().maxCoeff(&at) : 0.0;
-    throw Failure("axis " + ax.name + ": the learning step gave a non-finite " + what + " (" +
-                  value + "): the measured data (largest |y| " + format_number(largest) +
-                  " at sample " + std::to_string(at) + " of " + measured_name +
-                  ") or the model make the step overflow; nothing recorded, the output " +
-                  "file is unchanged");
+    not_finite_failure(ax.name, "", r.measured, measured_name, what, value);
   };
   // --measured is the raw y_k; the learner forms z_k = y_k - r. The inputs are finite and of
   // n samples (read_signals) and the state is valid (above), so an InvalidArgument from the
@@ -303,25 +354,8 @@ AxisOutcome learn_axis(const Job& job, const AxisSpec& ax, AxisRecord* previous,
     result.timing = s.str();
   }
 
-  auto check_vector = [&](const VectorXd& v, const std::string& what) {
-    const Eigen::Index t = first_non_finite(v);
-    if (t >= 0) not_finite(what + " at sample " + std::to_string(t), format_number(v[t]));
-  };
-  auto check_value = [&](const std::optional<double>& v, const std::string& what) {
-    if (v && !std::isfinite(*v)) not_finite(what, format_number(*v));
-  };
   const std::string next = std::to_string(update.report.iteration + 1);
-  check_value(update.report.kappa, "kappa_k");
-  check_value(update.report.p, "p_k");
-  check_value(update.report.r_delta, "r_delta_k");
-  check_value(update.report.norm_inf, "|z|_inf");
-  check_value(update.report.norm_2, "|z|_2");
-  check_vector(state.learning.u, "u_" + next);
-  check_vector(update.output, "u_" + next + " after the limits");
-  check_vector(state.learning.z_hat, "z_hat_" + next);
-  check_value(state.learning.p, "p_" + next);
-  if (state.learning.P.size() && !state.learning.P.allFinite())
-    not_finite("covariance P_" + next, "not all entries finite");
+  check_finite_result(update.report, state.learning, update.output, not_finite);
 
   r.report = update.report;
   // The committed update swapped the input sent in trial k (the default applied input) into
@@ -353,21 +387,152 @@ AxisOutcome learn_axis(const Job& job, const AxisSpec& ax, AxisRecord* previous,
                   "must apply it unchanged to measure G^T e (expected alpha small enough for "
                   "u_max / du_max: a new store with a smaller alpha)");
   }
-  if (r.clipped) {
-    const ilc::ClipReport& c = update.clip;
-    std::ostringstream s;
-    s << "axis " << ax.name << ": u_" << next;
-    if (c.du_clipped)
-      s << " changes by more than du_max " << format_number(*ax.du_max) << " at " << c.du_clipped
-        << " samples";
-    if (c.du_clipped && c.u_clipped) s << " and";
-    if (c.u_clipped)
-      s << " exceeds u_max " << format_number(*ax.u_max) << " at " << c.u_clipped << " samples";
-    s << " (largest |u| " << format_number(c.largest_u) << ", largest change "
-      << format_number(c.largest_change) << ")";
-    result.clip_note = s.str();
-  }
+  if (r.clipped) result.clip_note = clip_note(ax, update.clip, next);
   return result;
+}
+
+/// The axes of a group in job order; the group is learned when its first axis is met.
+std::size_t first_axis(const GroupSpec& group) {
+  return static_cast<std::size_t>(*std::min_element(group.axes.begin(), group.axes.end()));
+}
+
+/// u_0 of every axis, as the algorithms give it (a group's sliced per axis).
+std::vector<VectorXd> initial_inputs(const Job& job) {
+  std::vector<VectorXd> u0(job.axes.size());
+  for_each_axis_parallel(job.axes.size(), [&](std::size_t a) {
+    if (job.group_of(a)) return;
+    u0[a] = make_algorithm(job, job.axes[a])->initial_state().u;
+  });
+  const Eigen::Index n = job.samples;
+  for (const GroupSpec& group : job.groups) {
+    const VectorXd u = make_group_algorithm(job, group)->initial_state().u;
+    for (std::size_t j = 0; j < group.axes.size(); ++j)
+      u0[static_cast<std::size_t>(group.axes[j])] = u.segment(static_cast<Eigen::Index>(j) * n, n);
+  }
+  return u0;
+}
+
+/// Learns a group of coupled axes from trial k through ilc::GroupLearner, as learn_axis does an
+/// axis: the store's per-axis records of trial k-1 (`current`, null for trial 0) are joined
+/// into the group's state, the stacked update runs (the limits and the watchdog per axis), and
+/// the state is split back into one record per axis in outcomes[axis]. A watchdog that refuses
+/// refuses the whole group. Pure: reads and writes no file and no stream.
+void learn_group(const Job& job, const GroupSpec& group, std::vector<AxisRecord>* current,
+                 std::vector<VectorXd>& measured, const std::vector<VectorXd>* applied,
+                 const std::vector<VectorXd>& references, const std::string& measured_name,
+                 bool timing, bool applied_by_reference, std::vector<AxisOutcome>& outcomes) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const Eigen::Index n = job.samples;
+  const std::size_t m = group.axes.size();
+  auto axis_of = [&](std::size_t j) { return static_cast<std::size_t>(group.axes[j]); };
+  auto stacked = [&](const std::vector<VectorXd>& per_axis) {
+    VectorXd v(static_cast<Eigen::Index>(m) * n);
+    for (std::size_t j = 0; j < m; ++j)
+      v.segment(static_cast<Eigen::Index>(j) * n, n) = per_axis[axis_of(j)];
+    return v;
+  };
+  ilc::GroupLearner::Options options;
+  bool any_reference = false;
+  for (std::size_t j = 0; j < m; ++j)
+    any_reference = any_reference || references[axis_of(j)].size();
+  if (any_reference) {  // an axis without one has r = 0 (z = y)
+    VectorXd r = VectorXd::Zero(static_cast<Eigen::Index>(m) * n);
+    for (std::size_t j = 0; j < m; ++j)
+      if (references[axis_of(j)].size())
+        r.segment(static_cast<Eigen::Index>(j) * n, n) = references[axis_of(j)];
+    options.reference = std::move(r);
+  }
+  for (std::size_t j = 0; j < m; ++j) {
+    const AxisSpec& ax = job.axes[axis_of(j)];
+    options.limits.push_back(ilc::InputLimits{ax.u_max, ax.du_max});
+    ilc::WatchdogOptions w;
+    w.after = ax.diverge_after;
+    w.policy = ax.diverge_policy;
+    options.watchdog.push_back(w);
+  }
+  const std::string context = job.source + ": group " + group.name;
+  const ilc::GroupLearner learner = library_call(context, [&] {
+    return ilc::GroupLearner(make_group_algorithm(job, group), static_cast<int>(m),
+                             std::move(options));
+  });
+  const auto t1 = std::chrono::steady_clock::now();
+
+  // The group's state from its axes' records (moved, not copied), or the initial state.
+  ilc::GroupState state;
+  if (current) {
+    std::vector<ilc::AxisState> per_axis(m);
+    for (std::size_t j = 0; j < m; ++j) {
+      AxisRecord& prev = (*current)[axis_of(j)];
+      per_axis[j].learning = std::move(prev.next);
+      per_axis[j].output = applied ? prev.output : std::move(prev.output);
+      per_axis[j].watchdog.growth = prev.growth;
+      per_axis[j].watchdog.last_norm_2 = prev.report.norm_2;
+    }
+    state = library_call(context, [&] { return learner.join(per_axis); });
+  } else {
+    state = learner.initial_state();
+  }
+  library_call(context, [&] {
+    learner.validate(state);
+    return 0;
+  });
+  // The input sent in trial k (the default applied input), kept for the record when it is not
+  // stored by reference to the previous trial's output.
+  const VectorXd sent = applied || applied_by_reference ? VectorXd() : state.output;
+  const VectorXd y = stacked(measured);
+  const VectorXd applied_stacked = applied ? stacked(*applied) : VectorXd();
+  std::optional<ilc::GroupUpdate> updated;
+  try {
+    updated = learner.update(state, y, applied ? &applied_stacked : nullptr);
+  } catch (const ilc::InvalidArgument& e) {
+    not_finite_failure(job.axes[axis_of(0)].name, group.name, y, measured_name,
+                       "intermediate value", e.what());
+  }
+  const ilc::GroupUpdate& update = *updated;
+  if (!update.committed) {
+    std::string axes;
+    for (std::size_t j = 0; j < m; ++j)
+      if (update.watchdog[j].refuse)
+        axes += (axes.empty() ? "" : "; ") + std::string("axis ") + job.axes[axis_of(j)].name +
+                ": |z|_2 has grown for " + std::to_string(update.watchdog[j].growth_count) +
+                " consecutive trials (now " + format_number(update.axes[j].norm_2) + ")";
+    throw Failure("group " + group.name + ": " + axes +
+                  "; refused under diverge_policy: refuse, the whole group's update with it, "
+                  "nothing recorded, the output file is unchanged (rollback to an earlier trial, "
+                  "or change the job)");
+  }
+  if (timing) {
+    const auto t2 = std::chrono::steady_clock::now();
+    std::ostringstream s;
+    s << "ilc: timing:   group " << group.name << ": design "
+      << std::chrono::duration<double>(t1 - t0).count() << " s, step "
+      << std::chrono::duration<double>(t2 - t1).count() << " s\n";
+    outcomes[first_axis(group)].timing = s.str();
+  }
+  std::vector<ilc::AxisState> split = library_call(context, [&] { return learner.split(state); });
+  const std::string next = std::to_string(update.report.iteration + 1);
+  for (std::size_t j = 0; j < m; ++j) {
+    const std::size_t a = axis_of(j);
+    const AxisSpec& ax = job.axes[a];
+    AxisRecord& r = outcomes[a].record;
+    r.measured = std::move(measured[a]);
+    check_finite_result(update.axes[j], split[j].learning, split[j].output,
+                        [&](const std::string& what, const std::string& value) {
+                          not_finite_failure(ax.name, group.name, r.measured, measured_name, what,
+                                             value);
+                        });
+    r.report = update.axes[j];
+    if (applied)
+      r.applied = (*applied)[a];
+    else if (!applied_by_reference)
+      r.applied = sent.segment(static_cast<Eigen::Index>(j) * n, n);
+    r.output = std::move(split[j].output);
+    r.clipped = update.clip[j].clipped();
+    r.growth = update.watchdog[j].growth_count;
+    r.diverging = update.watchdog[j].diverging;
+    r.next = std::move(split[j].learning);
+    if (r.clipped) outcomes[a].clip_note = clip_note(ax, update.clip[j], next);
+  }
 }
 
 void print_update(const UpdateOptions& o, const Job& job, const std::vector<AxisOutcome>& outcomes,
@@ -544,13 +709,9 @@ int run_init(const InitOptions& o, std::ostream& out, std::ostream& err) {
   }
 
   // Build every algorithm once: the library validates the design.
-  std::vector<VectorXd> u0(job.axes.size());
   std::vector<std::string> algorithms;
   for (const auto& ax : job.axes) algorithms.emplace_back(to_string(ax.algorithm));
-  for_each_axis_parallel(job.axes.size(), [&](std::size_t a) {
-    auto alg = make_algorithm(job, job.axes[a]);
-    u0[a] = alg->initial_state().u;
-  });
+  const std::vector<VectorXd> u0 = initial_inputs(job);
 
   // From here to u0 in place, no other init, update or rollback of this store runs.
   const StoreLock lock(o.store, err);
@@ -649,11 +810,19 @@ int run_update(const UpdateOptions& o, std::ostream& out, std::ostream& err) {
     // arithmetic, while the ~90 MB of a fresh workspace (and its page faults) per parallel
     // axis cost as much and would double the peak memory.
     ilc::AxisWorkspace workspace;
-    for (std::size_t a = 0; a < axes; ++a)
+    for (std::size_t a = 0; a < axes; ++a) {
+      if (const auto g = job.group_of(a)) {  // a group is learned when its first axis is met
+        if (a == first_axis(job.groups[*g]))
+          learn_group(job, job.groups[*g], last ? &current : nullptr, in.measured,
+                      o.applied ? &in.applied : nullptr, opened.references, measured_name,
+                      timer.on(), last && !o.applied, outcomes);
+        continue;
+      }
       outcomes[a] =
           learn_axis(job, job.axes[a], last ? &current[a] : nullptr, std::move(in.measured[a]),
                      o.applied ? &in.applied[a] : nullptr, opened.references[a], measured_name,
                      timer.on(), last && !o.applied, workspace, watch[a]);
+    }
     // The workspace (about 56 MB at n = 10^6) is given back before the store writes and the
     // output: their memory reuses it instead of adding to the peak.
     workspace = ilc::AxisWorkspace{};
@@ -951,8 +1120,7 @@ int run_rollback(const RollbackOptions& o, std::ostream& out, std::ostream& err)
       waits = recs.front().next.nominal_u.size() > 0;
       for (std::size_t a = 0; a < recs.size(); ++a) outputs[a] = recs[a].output;
     } else if (o.out) {
-      for (std::size_t a = 0; a < job.axes.size(); ++a)
-        outputs[a] = make_algorithm(job, job.axes[a])->initial_state().u;
+      outputs = initial_inputs(job);
     }
     const int abandoned = store.abandon_after(o.to);
     store.add_event("rollback", "to " + std::to_string(o.to) + ", abandoned " +

@@ -776,16 +776,56 @@ struct GroupedAxis {
 };
 using GroupedAxes = std::map<std::string, GroupedAxis>;
 
-GroupedAxes grouped_axes(const YAML::Node& root) {
+/// The axis names of `axes:` as written (before the axes are parsed).
+std::vector<std::string> written_axis_names(const YAML::Node& axes) {
+  std::vector<std::string> names;
+  for (const YAML::Node& ax : axes)
+    names.push_back(ax.IsMap() && ax["name"] && ax["name"].IsScalar() ? ax["name"].Scalar() : "");
+  return names;
+}
+
+/// A first look at `groups:` before the axes are read: the group of each grouped axis, with
+/// each group's `axes:` list checked (names from `axes:`, at least 2, each once and in at most
+/// one group). The rest of each group is parsed by parse_group after the axes.
+GroupedAxes grouped_axes(const Reader& r, const YAML::Node& root) {
   GroupedAxes out;
   const YAML::Node groups = root["groups"];
-  if (!groups || !groups.IsSequence()) return out;
+  if (!groups) return out;
+  if (!groups.IsSequence())
+    r.fail(groups, "groups", "got " + r.shown(groups) + ", expected a list of groups");
+  const std::vector<std::string> names = written_axis_names(root["axes"]);
   for (std::size_t i = 0; i < groups.size(); ++i) {
     const YAML::Node g = groups[i];
-    if (!g.IsMap() || !g["axes"] || !g["axes"].IsSequence()) continue;
+    const std::string path = "groups[" + std::to_string(i) + "]";
+    r.require_map(g, path,
+                  "{name: arm, axes: [joint2, joint3], model: {transfer: [[...], [...]]}}");
     const std::string name = g["name"] && g["name"].IsScalar() ? g["name"].Scalar() : "";
-    for (const YAML::Node& axis : g["axes"])
-      if (axis.IsScalar()) out.emplace(axis.Scalar(), GroupedAxis{i, name});  // the first group
+    const std::string ak = path + ".axes";
+    if (!g["axes"]) r.fail(g, ak, "missing key, expected the list of the group's axes by name");
+    const YAML::Node axes = g["axes"];
+    if (!axes.IsSequence())
+      r.fail(axes, ak,
+             "got " + r.shown(axes) + ", expected a list of axis names like [joint2, joint3]");
+    if (axes.size() < 2)
+      r.fail(axes, ak,
+             "got " + std::to_string(axes.size()) +
+                 " axes, expected at least 2 (a group couples axes; an axis alone is learned "
+                 "outside every group)");
+    std::set<std::string> listed;
+    for (std::size_t j = 0; j < axes.size(); ++j) {
+      const std::string key = ak + "[" + std::to_string(j) + "]";
+      const std::string axis = r.text(axes[j], key);
+      if (std::find(names.begin(), names.end(), axis) == names.end())
+        r.fail(axes[j], key,
+               "unknown axis '" + escape_for_message(axis) + "', expected one of: " + list(names));
+      if (!listed.insert(axis).second)
+        r.fail(axes[j], key, "axis " + axis + " listed twice, expected each axis once");
+      const auto [it, fresh] = out.emplace(axis, GroupedAxis{i, name});
+      if (!fresh)
+        r.fail(axes[j], key,
+               "axis " + axis + " is in " + it->second.where() +
+                   " already, expected each axis in at most one group");
+    }
   }
   return out;
 }
@@ -1026,8 +1066,7 @@ ilc::TransferMatrix parse_group_model(const Reader& r, const YAML::Node& g, cons
   }
 }
 
-GroupSpec parse_group(const Reader& r, const YAML::Node& g, std::size_t index, Job& job,
-                      std::vector<int>& owner) {
+GroupSpec parse_group(const Reader& r, const YAML::Node& g, std::size_t index, const Job& job) {
   const std::string path = "groups[" + std::to_string(index) + "]";
   r.require_map(g, path, "{name: arm, axes: [joint2, joint3], model: {transfer: [[...], [...]]}}");
   GroupSpec s;
@@ -1071,39 +1110,11 @@ GroupSpec parse_group(const Reader& r, const YAML::Node& g, std::size_t index, J
   for (auto it = g.begin(); it != g.end(); ++it)
     s.key_lines[it->first.Scalar()] = line_of(it->first);
 
-  // axes: names from `axes:`, at least 2, each in at most one group.
-  const std::string ak = path + ".axes";
-  if (!g["axes"]) r.fail(g, ak, "missing key, expected the list of the group's axes by name");
-  const YAML::Node axes = g["axes"];
-  if (!axes.IsSequence())
-    r.fail(axes, ak,
-           "got " + r.shown(axes) + ", expected a list of axis names like [joint2, joint3]");
-  if (axes.size() < 2)
-    r.fail(axes, ak,
-           "got " + std::to_string(axes.size()) +
-               " axes, expected at least 2 (a group couples axes; an axis alone is learned "
-               "outside every group)");
+  // axes: checked by grouped_axes before the axes were parsed.
   const auto names = job.axis_names();
-  for (std::size_t j = 0; j < axes.size(); ++j) {
-    const std::string key = ak + "[" + std::to_string(j) + "]";
-    const std::string name = r.text(axes[j], key);
-    const auto found = std::find(names.begin(), names.end(), name);
-    if (found == names.end())
-      r.fail(axes[j], key,
-             "unknown axis '" + escape_for_message(name) + "', expected one of: " + list(names));
-    const int axis = static_cast<int>(found - names.begin());
-    if (std::find(s.axes.begin(), s.axes.end(), axis) != s.axes.end())
-      r.fail(axes[j], key, "axis " + name + " listed twice, expected each axis once");
-    if (owner[static_cast<std::size_t>(axis)] >= 0) {
-      const GroupSpec& other =
-          job.groups[static_cast<std::size_t>(owner[static_cast<std::size_t>(axis)])];
-      r.fail(axes[j], key,
-             "axis " + name + " is in group " + other.name + " (" +
-                 other.label.substr(0, other.label.find(' ')) +
-                 ") already, expected each axis in at most one group");
-    }
-    s.axes.push_back(axis);
-  }
+  for (const YAML::Node& axis : g["axes"])
+    s.axes.push_back(
+        static_cast<int>(std::find(names.begin(), names.end(), axis.Scalar()) - names.begin()));
   const int m = static_cast<int>(s.axes.size());
   s.model = parse_group_model(r, g, path, m);
 
@@ -1158,16 +1169,10 @@ GroupSpec parse_group(const Reader& r, const YAML::Node& g, std::size_t index, J
 }
 
 void parse_groups(const Reader& r, const YAML::Node& groups, Job& job) {
-  if (!groups.IsSequence())
-    r.fail(groups, "groups", "got " + r.shown(groups) + ", expected a list of groups");
-  std::vector<int> owner(job.axes.size(), -1);
   for (std::size_t i = 0; i < groups.size(); ++i) {
-    GroupSpec s = parse_group(r, groups[i], i, job, owner);
-    for (int axis : s.axes) {
-      owner[static_cast<std::size_t>(axis)] = static_cast<int>(i);
-      // The axis reports its group's algorithm (the store's column, `ilc check`).
-      job.axes[static_cast<std::size_t>(axis)].algorithm = s.design.algorithm;
-    }
+    GroupSpec s = parse_group(r, groups[i], i, job);
+    // The axis reports its group's algorithm (the store's column, `ilc check`).
+    for (int axis : s.axes) job.axes[static_cast<std::size_t>(axis)].algorithm = s.design.algorithm;
     job.groups.push_back(std::move(s));
   }
 }
@@ -1189,7 +1194,7 @@ Job parse_job(const std::string& yaml_text, const std::string& source) {
   const YAML::Node axes = root["axes"];
   if (!axes.IsSequence() || axes.size() == 0)
     r.fail(axes, "axes", "got " + r.shown(axes) + ", expected a non-empty list of axes");
-  const GroupedAxes grouped = grouped_axes(root);
+  const GroupedAxes grouped = grouped_axes(r, root);
   for (std::size_t i = 0; i < axes.size(); ++i)
     job.axes.push_back(parse_axis(r, axes[i], i, job, diverge_default, grouped));
   if (root["groups"]) parse_groups(r, root["groups"], job);

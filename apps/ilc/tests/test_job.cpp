@@ -322,9 +322,9 @@ std::vector<double> impulse_response(const std::vector<double>& num, const std::
   return h;
 }
 
-TEST(JobGroups, GradientGroupStepsBy_BetaGTransposeE_OfTheBlockToeplitzModel) {
-  // u_1 = beta G^T e_0 from u_0 = 0 (no Q), with G_ij(t, s) = h_ij(t - s) built here from the
-  // job's coefficients.
+TEST(JobGroups, GradientGroupStepsByBetaGTransposeEOfTheBlockToeplitzModel) {
+  // u_1 = beta G^T e_0 = -beta G^T z_0 from u_0 = 0 (no Q; the step takes z = y - r = -e), with
+  // G_ij(t, s) = h_ij(t - s) built here from the job's coefficients.
   const int n = 50, m = 2;
   const Job job = parse_job(
       replaced(
@@ -343,7 +343,7 @@ TEST(JobGroups, GradientGroupStepsBy_BetaGTransposeE_OfTheBlockToeplitzModel) {
       const auto h = impulse_response(G[i][j].first, G[i][j].second, n);
       for (int t = 0; t < n; ++t)
         for (int s = 0; s <= t; ++s)  // (G^T e)_j(s) += h_ij(t - s) e_i(t)
-          expected[j * n + s] += 0.3 * h[static_cast<std::size_t>(t - s)] * e[i * n + t];
+          expected[j * n + s] -= 0.3 * h[static_cast<std::size_t>(t - s)] * e[i * n + t];
     }
   ilc::LearningState state = alg->initial_state();
   alg->step(state, e);
@@ -431,9 +431,9 @@ TEST(JobGroups, EveryErrorNamesTheFileLineKeyValueAndWhatWasExpected) {
            "job.yaml:11: groups[0].axes[1]: axis j3 listed twice, expected each axis once"},
           {"                 [{num: [0, 0.2]}, {num: [0, 0.4], den: [1, -0.6]}]]\n",
            "                 [{num: [0, 0.2]}, {num: [0, 0.4], den: [1, -0.6]}]]\n"
-           "  - name: hand\n    axes: [j1, j2]\n    model: {transfer: [[{num: [1]}, {num: [0]}], "
+           "  - name: hand\n    axes: [j2, j1]\n    model: {transfer: [[{num: [1]}, {num: [0]}], "
            "[{num: [0]}, {num: [1]}]]}\n",
-           "job.yaml:16: groups[1].axes[1]: axis j2 is in group arm (groups[0]) already, expected "
+           "job.yaml:16: groups[1].axes[0]: axis j2 is in group arm (groups[0]) already, expected "
            "each axis in at most one group"},
           {rows, "      transfer: [[{num: [0, 0.5]}, {num: [0, 0.1]}]]\n",
            "job.yaml:13: groups[0].model.transfer: got 1 rows, expected 2 rows (one per axis of "
@@ -451,8 +451,9 @@ TEST(JobGroups, EveryErrorNamesTheFileLineKeyValueAndWhatWasExpected) {
            "job.yaml:13: groups[0].model.transfer[0][1].den: pole 1.25 (|pole| 1.25) is on or "
            "outside the unit circle, expected a stable model (every pole inside |q| < 1)"},
           {"num: [0, 0.4]", "num: [0, .nan]",
-           "job.yaml:14: groups[0].model.transfer[1][1].num[1]: '.nan' is not finite, expected a "
-           "finite number"},
+           // As on an axis: the job parser reads .nan and .inf as no number.
+           "job.yaml:14: groups[0].model.transfer[1][1].num[1]: '.nan' is not a number, expected a "
+           "number"},
           {"{num: [0, 0.2]}, {num: [0, 0.4], den: [1, -0.6]}", "{num: [0]}, {num: [0, 0]}",
            "job.yaml:14: groups[0].model.transfer[1]: every numerator of row 1 is 0, expected "
            "each output driven by at least one input"},
