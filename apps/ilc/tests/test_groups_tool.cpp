@@ -4,8 +4,10 @@
 // and the export; bad input exits 2 with the store unchanged.
 #include <gtest/gtest.h>
 
+#include <functional>
 #include <ilc/ilc.hpp>
 
+#include "job.hpp"
 #include "numbers.hpp"
 #include "tool.hpp"
 
@@ -440,6 +442,97 @@ TEST(GroupsTool, BadInputExits2WithTheStoreUnchanged) {
   EXPECT_NE(res.err.find("a.csv"), std::string::npos) << res.err;
   EXPECT_EQ(read_text(dir / "s.db"), before);
 }
+
+// ---- every group algorithm and model form through the tool ------------------------------------
+
+struct GroupCase {
+  std::string name, keys;  ///< the group's keys besides name, axes and model
+  std::string model;       ///< the model: mapping
+  std::function<std::shared_ptr<const LearningAlgorithm>(const TransferMatrix&)> library;
+};
+
+const char* transfer_model =
+    "{transfer: [[{num: [0.0, 0.2], den: [1.0, -0.8]}, {num: [0.0, 0.08], den: [1.0, -0.5]}], "
+    "[{num: [0.0, 0.0, 0.05]}, {num: [0.0, 0.15, 0.05], den: [1.0, -0.7]}]]}";
+const char* state_space_model =
+    "{A: [[0.5, 0.2, 0], [0, 0.7, 0.1], [0.05, 0, -0.3]], B: [[1, 0], [0, 1], [0.5, 0.5]], "
+    "C: [[0.2, 0, 0.04], [0, 0.15, 0]], D: [[0, 0.02], [0, 0]]}";
+
+class GroupAlgorithmsTool : public ::testing::TestWithParam<GroupCase> {};
+
+TEST_P(GroupAlgorithmsTool, UpdatesEqualGroupLearnerBitForBit) {
+  const GroupCase& c = GetParam();
+  ScratchDir dir;
+  write_text(dir / "job.yaml",
+             "samples: 60\naxes:\n  - name: a\n  - name: b\ngroups:\n  - name: g\n"
+             "    axes: [b, a]\n" +
+                 c.keys + "    model: " + c.model + "\n");
+  auto res = run_ilc({"init", "job.yaml", "--store", "s.db", "--out", "u.csv"}, dir.path());
+  ASSERT_EQ(res.status, 0) << res.err;
+  const app::Job job = app::parse_job(read_text(dir / "job.yaml"), "job.yaml");
+  const TransferMatrix& G = *job.groups[0].model;  // checked against its source in test_job.cpp
+  const GroupLearner learner(c.library(G), 2);
+  GroupState state = learner.initial_state();
+  const std::vector<std::string> ab = {"a", "b"};
+  for (int k = 0; k < 4; ++k) {
+    const auto u = read_csv(dir / "u.csv", ab, n);
+    ASSERT_TRUE(bit_equal(stack(u[1], u[0]), state.output)) << c.name << ", before trial " << k;
+    const Eigen::VectorXd y =
+        G.filter(stack(u[1], u[0]), n) + stack(disturbance(k, 0.3), disturbance(k, -0.2));
+    write_text(dir / "y.csv", csv(ab, {y.tail(n), y.head(n)}));
+    res = update(dir);
+    ASSERT_EQ(res.status, 0) << res.err;
+    learner.update(state, y);
+  }
+  const auto u = read_csv(dir / "u.csv", ab, n);
+  EXPECT_TRUE(bit_equal(stack(u[1], u[0]), state.output)) << c.name;
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    , GroupAlgorithmsTool,
+    ::testing::Values(
+        GroupCase{"kalman_scalar_state_space",
+                  "    algorithm: kalman\n    gain_structure: scalar\n    r_n: 6e-5\n",
+                  state_space_model,
+                  [](const TransferMatrix& G) -> std::shared_ptr<const LearningAlgorithm> {
+                    MimoKalmanOptions o;
+                    o.rule = GainRule::kalman;
+                    o.gain = GainStructure::scalar;
+                    o.r_n = {6e-5};
+                    return std::make_shared<MimoKalmanIlc>(make_mimo_lq(G, MimoLqWeights{}, n), o);
+                  }},
+        GroupCase{"fixed_gain_per_output",
+                  "    algorithm: fixed_gain\n    kappa: 0.6\n    zeta: 4\n", transfer_model,
+                  [](const TransferMatrix& G) -> std::shared_ptr<const LearningAlgorithm> {
+                    MimoKalmanOptions o;
+                    o.rule = GainRule::fixed;
+                    o.kappa = 0.6;
+                    MimoLqWeights w;
+                    w.zeta = 4;
+                    return std::make_shared<MimoKalmanIlc>(make_mimo_lq(G, w, n), o);
+                  }},
+        GroupCase{"norm_optimal",
+                  "    algorithm: norm_optimal\n    error_weight: 2\n    input_weight: 0.01\n"
+                  "    change_weight: 0.5\n    weight_filter: {order: 2, cutoff: 0.3}\n",
+                  transfer_model,
+                  [](const TransferMatrix& G) -> std::shared_ptr<const LearningAlgorithm> {
+                    return std::make_shared<NormOptimalIlc>(make_norm_optimal(
+                        G, NormOptimalOptions{2.0, 0.01, 0.5, butterworth(2, 0.3)}, n));
+                  }},
+        GroupCase{"gradient_q_filter_state_space",
+                  "    algorithm: gradient\n    step: 0.5\n    q_filter: {order: 2, cutoff: 0.4}\n",
+                  state_space_model,
+                  [](const TransferMatrix& G) -> std::shared_ptr<const LearningAlgorithm> {
+                    return std::make_shared<GradientIlc>(
+                        make_model_operator(G, n), GradientOptions{StepRule::fixed, 0.5},
+                        channelwise(zero_phase_filter(butterworth(2, 0.4), n), 2));
+                  }},
+        GroupCase{"gradient_steepest", "    algorithm: gradient\n", transfer_model,
+                  [](const TransferMatrix& G) -> std::shared_ptr<const LearningAlgorithm> {
+                    return std::make_shared<GradientIlc>(make_model_operator(G, n),
+                                                         GradientOptions{StepRule::steepest, 1.0});
+                  }}),
+    [](const ::testing::TestParamInfo<GroupCase>& info) { return info.param.name; });
 
 }  // namespace
 }  // namespace ilc::test
