@@ -481,12 +481,25 @@ void learn_group(const Job& job, const GroupSpec& group, std::vector<AxisRecord>
   const VectorXd sent = applied || applied_by_reference ? VectorXd() : state.output;
   const VectorXd y = stacked(measured);
   const VectorXd applied_stacked = applied ? stacked(*applied) : VectorXd();
+  // A non-finite value on any axis of a coupled group may come from any axis's data: the
+  // message points at the largest |y| of the group.
+  auto not_finite = [&](const std::string& axis, const std::string& what,
+                        const std::string& value) {
+    std::size_t worst = 0;
+    double largest = -1.0;
+    for (std::size_t j = 0; j < m; ++j) {
+      const VectorXd& v = measured[axis_of(j)];
+      const double l = v.size() ? v.cwiseAbs().maxCoeff() : 0.0;
+      if (l > largest) largest = l, worst = j;
+    }
+    not_finite_failure(axis, group.name, measured[axis_of(worst)],
+                       measured_name + ", axis " + job.axes[axis_of(worst)].name, what, value);
+  };
   std::optional<ilc::GroupUpdate> updated;
   try {
     updated = learner.update(state, y, applied ? &applied_stacked : nullptr);
   } catch (const ilc::InvalidArgument& e) {
-    not_finite_failure(job.axes[axis_of(0)].name, group.name, y, measured_name,
-                       "intermediate value", e.what());
+    not_finite(job.axes[axis_of(0)].name, "intermediate value", e.what());
   }
   const ilc::GroupUpdate& update = *updated;
   if (!update.committed) {
@@ -511,16 +524,16 @@ void learn_group(const Job& job, const GroupSpec& group, std::vector<AxisRecord>
   }
   std::vector<ilc::AxisState> split = library_call(context, [&] { return learner.split(state); });
   const std::string next = std::to_string(update.report.iteration + 1);
+  for (std::size_t j = 0; j < m; ++j)
+    check_finite_result(update.axes[j], split[j].learning, split[j].output,
+                        [&](const std::string& what, const std::string& value) {
+                          not_finite(job.axes[axis_of(j)].name, what, value);
+                        });
   for (std::size_t j = 0; j < m; ++j) {
     const std::size_t a = axis_of(j);
     const AxisSpec& ax = job.axes[a];
     AxisRecord& r = outcomes[a].record;
     r.measured = std::move(measured[a]);
-    check_finite_result(update.axes[j], split[j].learning, split[j].output,
-                        [&](const std::string& what, const std::string& value) {
-                          not_finite_failure(ax.name, group.name, r.measured, measured_name, what,
-                                             value);
-                        });
     r.report = update.axes[j];
     if (applied)
       r.applied = (*applied)[a];

@@ -443,6 +443,28 @@ TEST(GroupsTool, BadInputExits2WithTheStoreUnchanged) {
   EXPECT_EQ(read_text(dir / "s.db"), before);
 }
 
+TEST(GroupsTool, HugeMeasuredValuesAreRefusedWithStatus1NamingTheGroupAndTheData) {
+  ScratchDir dir;
+  write_text(dir / "r.csv", csv({"j3"}, {reference_signal()}));
+  write_text(dir / "job.yaml", coupled);
+  auto res = run_ilc({"init", "job.yaml", "--store", "s.db", "--out", "u.csv"}, dir.path());
+  ASSERT_EQ(res.status, 0) << res.err;
+  Eigen::VectorXd y2 = Eigen::VectorXd::Constant(n, 0.5);
+  y2[7] = 1.7e308;
+  const Eigen::VectorXd z = Eigen::VectorXd::Constant(n, 0.25);
+  write_text(dir / "y.csv", csv(names, {z, y2, z}));
+  const std::string before = read_text(dir / "s.db"), u_before = read_text(dir / "u.csv");
+  res = update(dir);
+  EXPECT_EQ(res.status, 1) << res.err;
+  EXPECT_NE(res.err.find("(group arm): the learning step gave a non-finite"), std::string::npos)
+      << res.err;
+  EXPECT_NE(res.err.find("(largest |y| 1.7e+308 at sample 7 of y.csv, axis j2)"), std::string::npos)
+      << res.err;
+  EXPECT_EQ(std::count(res.err.begin(), res.err.end(), '\n'), 1) << res.err;
+  EXPECT_EQ(read_text(dir / "s.db"), before);
+  EXPECT_EQ(read_text(dir / "u.csv"), u_before);
+}
+
 // ---- every group algorithm and model form through the tool ------------------------------------
 
 struct GroupCase {
