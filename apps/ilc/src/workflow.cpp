@@ -11,6 +11,8 @@
 #include <ilc/design.hpp>
 #include <ilc/excitation.hpp>
 #include <ilc/identification.hpp>
+#include <ilc/mimo_analysis.hpp>
+#include <ilc/mimo_identification.hpp>
 #include <ilc/noise.hpp>
 #include <memory>
 #include <numbers>
@@ -19,11 +21,11 @@
 #include <sstream>
 
 #include "csv.hpp"
-#include "matfile.hpp"
-#include "npy.hpp"
 #include "errors.hpp"
 #include "files.hpp"
 #include "job.hpp"
+#include "matfile.hpp"
+#include "npy.hpp"
 #include "numbers.hpp"
 #include "store.hpp"
 
@@ -217,9 +219,24 @@ struct ExciteOptions {
   double band = 1.0;
   std::uint64_t seed = 1;
   std::string axes;
+  bool group = false;  ///< the axes are one group: uncorrelated columns (excitation_group)
   fs::path out;
   std::optional<double> sample_time;
 };
+
+/// The sample counts nearest to o.samples (one below, one above; below is 0 when there is none)
+/// over which a prbs group holds whole periods: n with n mod excitation_group_period(n) = 0.
+/// The period L h depends on n (L the longest m-sequence with L h <= n), so above is searched.
+std::pair<long, long> whole_prbs_periods(ilc::ExcitationOptions o, int channels) {
+  const long n = static_cast<long>(o.samples);
+  const long period = static_cast<long>(ilc::excitation_group_period(o, channels));
+  // Below n the same L still fits (period <= (n / period) period <= n < 2 L h + h).
+  const long below = n / period * period;
+  for (long t = n + 1;; ++t) {
+    o.samples = t;
+    if (t % static_cast<long>(ilc::excitation_group_period(o, channels)) == 0) return {below, t};
+  }
+}
 
 int run_excite(const ExciteOptions& o, std::ostream& out) {
   require_option(o.samples >= 2, "--samples", std::to_string(o.samples), "an integer >= 2");
@@ -248,13 +265,39 @@ int run_excite(const ExciteOptions& o, std::ostream& out) {
   e.band = o.band;
   e.seed = o.seed;
   std::vector<VectorXd> columns;
-  for (std::size_t i = 0; i < axes.size(); ++i)
-    columns.push_back(
-        library_call("excite", [&] { return ilc::excitation(e, static_cast<int>(i)); }));
+  std::string uncorrelated;
+  if (o.group) {
+    const int m = static_cast<int>(axes.size());
+    if (m < 2)
+      throw InputError("--group: --axes '" + o.axes +
+                       "' names 1 axis, expected at least 2 (the axes of the group)");
+    const Eigen::Index period =
+        library_call("excite --group", [&] { return ilc::excitation_group_period(e, m); });
+    if (e.kind == ilc::ExcitationKind::prbs && o.samples % period != 0) {
+      const auto [below, above] = whole_prbs_periods(e, m);
+      throw InputError("--samples " + std::to_string(o.samples) +
+                       ": not a whole number of the group's prbs periods (" +
+                       std::to_string(period) + " samples), expected a multiple such as " +
+                       std::to_string(below) + " or " + std::to_string(above));
+    }
+    const ilc::Matrix u =
+        library_call("excite --group", [&] { return ilc::excitation_group(e, m); });
+    for (int j = 0; j < m; ++j) columns.push_back(u.col(j));
+    uncorrelated =
+        e.kind == ilc::ExcitationKind::prbs
+            ? "; one group: shifted m-sequences, period " + std::to_string(period) + " samples"
+        : e.kind == ilc::ExcitationKind::multisine
+            ? "; one group: disjoint DFT bins, cross-correlation 0 at every lag"
+            : "; one group: orthogonal levels, cross-correlation 0 at lag 0";
+  } else {
+    for (std::size_t i = 0; i < axes.size(); ++i)
+      columns.push_back(
+          library_call("excite", [&] { return ilc::excitation(e, static_cast<int>(i)); }));
+  }
   write_signals(o.out, axes, columns, o.sample_time);
   out << "wrote " << o.out.string() << ": " << o.kind << ", " << o.samples
       << " samples, |u| <= " << format_number(o.amplitude) << ", band " << format_number(o.band)
-      << " of Nyquist, axes " << join(axes) << "\n";
+      << " of Nyquist, axes " << join(axes) << uncorrelated << "\n";
   return exit_ok;
 }
 
@@ -266,10 +309,101 @@ struct IdentifyOptions {
   std::string order;
   int delay = 1;
   std::optional<std::string> axis;
+  std::optional<std::string> group;  ///< A,B[,C]: one MIMO ARX model of these axes
+  std::optional<std::string> name;   ///< the group's name in the `groups:` entry (default group)
   bool json = false;
   double band = 1.0;
   int error_order = 0;  ///< 0: min(30, N / 4)
 };
+
+std::size_t column_index(const SignalFile& f, const std::string& a, const fs::path& p) {
+  const auto it = std::find(f.axes.begin(), f.axes.end(), a);
+  if (it == f.axes.end())
+    throw InputError(p.string() + ": no column '" + a + "', expected one of " + join(f.axes));
+  return static_cast<std::size_t>(it - f.axes.begin());
+}
+
+/// The names of a comma-separated option: none empty, none twice.
+std::vector<std::string> axis_list(const std::string& option, const std::string& value) {
+  const std::vector<std::string> axes = split(value, ',');
+  std::set<std::string> seen;
+  for (const auto& a : axes) {
+    if (a.empty())
+      throw InputError(option + " '" + value +
+                       "': empty axis name, expected names separated by commas");
+    if (!seen.insert(a).second)
+      throw InputError(option + " '" + value + "': axis '" + a + "' given twice");
+  }
+  return axes;
+}
+
+/// `ilc identify --group A,B`: one MIMO ARX model of the group's axes (each output on all
+/// inputs, ilc::identify_mimo_arx with the same orders for every pair), its fit per output, and
+/// the `groups:` entry of the job file (numbers in shortest round-trip form: the job's model is
+/// the identified one bit for bit).
+int run_identify_group(const IdentifyOptions& o, const ilc::ArxOrders& orders, const SignalFile& u,
+                       const SignalFile& y, std::ostream& out) {
+  const std::vector<std::string> axes = axis_list("--group", *o.group);
+  if (axes.size() < 2)
+    throw InputError("--group '" + *o.group +
+                     "': 1 axis, expected at least 2 axes separated by commas");
+  const std::string name = o.name.value_or("group");
+  if (name.empty() || name.find_first_of(" \t,:[]{}#&*!|>%@`\"'") != std::string::npos)
+    throw InputError("--name '" + name +
+                     "': not a plain name, expected letters, digits, '_' or '-' (no spaces or "
+                     "YAML punctuation)");
+  const int m = static_cast<int>(axes.size());
+  std::vector<std::size_t> iu, iy;
+  for (const auto& a : axes) {
+    iu.push_back(column_index(u, a, o.input));
+    iy.push_back(column_index(y, a, o.output));
+  }
+  const Eigen::Index n = u.columns[iu[0]].size();
+  ilc::Matrix U(n, m), Y(n, m);
+  for (int j = 0; j < m; ++j) {
+    U.col(j) = u.columns[iu[j]];
+    Y.col(j) = y.columns[iy[j]];
+  }
+  const ilc::MimoArxResult r = library_call(
+      o.input.string() + ", " + o.output.string() + ": group " + name + " (" + join(axes) + ")",
+      [&] { return ilc::identify_mimo_arx(U, Y, ilc::MimoArxOrders::uniform(orders)); });
+  const auto entry = [&](int i, int j, bool json) {
+    const ilc::TransferFunction& G = r.model(i, j);
+    return json ? "{\"num\": " + json_list(G.num()) + ", \"den\": " + json_list(G.den()) + "}"
+                : model_text(G);
+  };
+  if (o.json) {
+    std::string transfer = "[";
+    for (int i = 0; i < m; ++i) {
+      transfer += std::string(i ? ", " : "") + "[";
+      for (int j = 0; j < m; ++j) transfer += std::string(j ? ", " : "") + entry(i, j, true);
+      transfer += "]";
+    }
+    std::string names = "[";
+    for (int i = 0; i < m; ++i) names += std::string(i ? ", " : "") + json_string(axes[i]);
+    out << "{\"group\": " << json_string(name) << ", \"axes\": " << names << "]"
+        << ", \"transfer\": " << transfer << "]"
+        << ", \"fit_percent\": " << json_list(r.fit_percent)
+        << ", \"prediction_fit_percent\": " << json_list(r.prediction_fit_percent)
+        << ", \"residual_variance\": " << json_list(r.residual_variance) << "}\n";
+    return exit_ok;
+  }
+  out << "group " << name << " (" << join(axes) << "): MIMO ARX, each output on all inputs, na "
+      << orders.na << ", nb " << orders.nb << ", nk " << orders.nk << "\n";
+  for (int i = 0; i < m; ++i)
+    out << "  " << axes[i] << ": fit_percent " << short_number(r.fit_percent[i])
+        << ", prediction_fit_percent " << short_number(r.prediction_fit_percent[i])
+        << ", residual_variance " << format_number(r.residual_variance[i]) << "\n";
+  out << "# the job file's entry (rows: outputs, columns: inputs, in the order of axes):\n";
+  out << "groups:\n  - name: " << name << "\n    axes: [" << join(axes) << "]\n";
+  out << "    model:\n      transfer:\n";
+  for (int i = 0; i < m; ++i) {
+    out << "        - [";
+    for (int j = 0; j < m; ++j) out << (j ? ", " : "") << entry(i, j, false);
+    out << "]\n";
+  }
+  return exit_ok;
+}
 
 int run_identify(const IdentifyOptions& o, std::ostream& out) {
   const std::vector<std::string> parts = split(o.order, ',');
@@ -289,14 +423,17 @@ int run_identify(const IdentifyOptions& o, std::ostream& out) {
                  format_number(o.band), "a fraction of Nyquist in (0, 1]");
   require_option(o.error_order >= 0 && o.error_order <= 1000, "--error-order",
                  std::to_string(o.error_order), "an integer in 1..1000 (0: automatic)");
+  if (o.group && o.axis)
+    throw InputError("--group '" + *o.group + "' and --axis '" + *o.axis +
+                     "': give one, expected --axis for one SISO model or --group for a MIMO one");
   const SignalFile u = read_any_signals(o.input);
   const SignalFile y = read_any_signals(o.output, u.columns.empty() ? 0 : u.columns[0].size());
+  if (o.group) return run_identify_group(o, orders, u, y, out);
+  if (o.name)
+    throw InputError("--name '" + *o.name + "': names a group, expected it with --group A,B");
   std::vector<std::string> axes = o.axis ? std::vector<std::string>{*o.axis} : u.axes;
   auto index_in = [&](const SignalFile& f, const std::string& a, const fs::path& p) {
-    const auto it = std::find(f.axes.begin(), f.axes.end(), a);
-    if (it == f.axes.end())
-      throw InputError(p.string() + ": no column '" + a + "', expected one of " + join(f.axes));
-    return static_cast<std::size_t>(it - f.axes.begin());
+    return column_index(f, a, p);
   };
   std::string json = "[";
   for (std::size_t i = 0; i < axes.size(); ++i) {
@@ -570,6 +707,252 @@ ilc::TrialMap trial_map(const AxisSpec& a, Eigen::Index n) {
   return k;
 }
 
+// ---------------------------------------------------------------------------------------------
+// The groups of coupled axes in ilc check and ilc design JOB.yaml (issue 15).
+
+std::string where(const Job& job, const GroupSpec& g, const std::string& key) {
+  const auto it = g.key_lines.find(key);
+  return job.source + ":" + std::to_string(it != g.key_lines.end() ? it->second : g.line) + ": " +
+         g.label;
+}
+
+/// The group axis `axis` belongs to (Job::group_of, looked up here so that the workflow needs
+/// no more of the job than its fields).
+std::optional<std::size_t> group_index(const Job& job, int axis) {
+  for (std::size_t g = 0; g < job.groups.size(); ++g)
+    if (std::find(job.groups[g].axes.begin(), job.groups[g].axes.end(), axis) !=
+        job.groups[g].axes.end())
+      return g;
+  return std::nullopt;
+}
+
+std::vector<std::string> group_axis_names(const Job& job, const GroupSpec& g) {
+  std::vector<std::string> names;
+  for (int a : g.axes) names.push_back(job.axes[a].name);
+  return names;
+}
+
+/// The kappa box of a Kalman-family group: [min_i kappa_inf^i, 1] over the outputs (adaptive,
+/// kalman; with one r_n per output the ranges differ, and the box holds all of them), or the
+/// fixed kappa.
+std::pair<double, double> kappa_range(const GroupSpec& g) {
+  if (g.design.algorithm == AlgorithmKind::fixed_gain) return {g.design.kappa, g.design.kappa};
+  double kmin = 1.0;
+  for (double r_n : g.r_n) kmin = std::min(kmin, ilc::kappa_infinity(r_n, g.design.r_delta_d));
+  return {kmin, 1.0};
+}
+
+std::vector<ilc::TransferFunction> butterworth_list(const std::optional<FilterSpec>& f) {
+  if (!f) return {};
+  return {ilc::butterworth(f->order, f->cutoff)};
+}
+
+/// The lifted G^T G's largest eigenvalue of a group by power iteration on the filters.
+double model_norm_squared(const ilc::TransferMatrix& G, Eigen::Index n) {
+  const Eigen::Index size = static_cast<Eigen::Index>(G.inputs()) * n;
+  ilc::Vector x = ilc::Vector::Ones(size) / std::sqrt(static_cast<double>(size));
+  double lambda = 0.0;
+  for (int it = 0; it < 200; ++it) {
+    ilc::Vector y = G.filter_adjoint(G.filter(x, n), n);
+    const double next = y.norm();
+    if (next == 0.0) return 0.0;
+    x = y / next;
+    if (std::abs(next - lambda) <= 1e-12 * next) return next;
+    lambda = next;
+  }
+  return lambda;
+}
+
+/// The group's trial-to-trial map (ilc/mimo_analysis.hpp); nullopt for an algorithm the library
+/// has no group map of.
+std::optional<ilc::MimoTrialMap> group_trial_map(const GroupSpec& g, Eigen::Index n) {
+  const AxisSpec& d = g.design;
+  const ilc::TransferMatrix& G = *g.model;
+  switch (d.algorithm) {
+    case AlgorithmKind::norm_optimal:
+      return ilc::MimoNormOptimalMap{G, d.error_weight, d.input_weight, d.change_weight,
+                                     butterworth_list(d.weight_filter)};
+    case AlgorithmKind::gradient:
+      // Steepest descent: analysed at its smallest step 1 / |G|^2, as for one axis.
+      return ilc::MimoGradientMap{G, d.step ? *d.step : 1.0 / model_norm_squared(G, n),
+                                  butterworth_list(d.q_filter)};
+    default:
+      break;
+  }
+  if (!is_kalman(d.algorithm)) return std::nullopt;
+  const auto [kmin, kmax] = kappa_range(g);
+  return ilc::MimoKalmanMap{G, ilc::MimoLqWeights{d.zeta, butterworth_list(d.weight_filter), 0.0},
+                            kmin, kmax, g.gain_structure == ilc::GainStructure::per_output};
+}
+
+/// p_inf and kappa_inf per output of a Kalman-family group (the scalar recursion of
+/// ilc/design.hpp per output, docs/mimo.md), or once for the scalar gain.
+void print_group_kalman_summary(const Job& job, const GroupSpec& g,
+                                const std::vector<std::string>& names, std::ostream& out) {
+  const AxisSpec& d = g.design;
+  auto line = [&](double r_n) {
+    std::string s;
+    if (d.algorithm == AlgorithmKind::fixed_gain) {
+      s = "kappa " + short_number(d.kappa) + " (fixed)";
+    } else if (d.r_delta_d > 0) {
+      s = "p_inf " + format_number(ilc::p_infinity(r_n, d.r_delta_d)) + "; kappa_inf " +
+          format_number(ilc::kappa_infinity(r_n, d.r_delta_d));
+    } else {
+      s = "p_inf 0; kappa_inf 0 (r_delta_d = 0: the filter stops learning)";
+    }
+    return s + "; r_n " + format_number(r_n) + "; noise floor |z|_2 = sqrt(n r_n): " +
+           short_number(std::sqrt(static_cast<double>(job.samples) * r_n));
+  };
+  if (g.gain_structure == ilc::GainStructure::scalar) {
+    out << "  gain scalar (one kappa_k for the group): " << line(g.r_n.front()) << "\n";
+  } else {
+    for (std::size_t i = 0; i < names.size(); ++i)
+      out << "  output " << names[i] << ": " << line(g.r_n.size() == 1 ? g.r_n[0] : g.r_n[i])
+          << "\n";
+  }
+  const auto [kmin, kmax] = kappa_range(g);
+  out << "  kappa range: [" << short_number(kmin) << ", " << short_number(kmax) << "]"
+      << (g.gain_structure == ilc::GainStructure::per_output ? " for each output" : "") << "\n";
+}
+
+void print_group_model(const GroupSpec& g, const std::vector<std::string>& names,
+                       std::ostream& out) {
+  const ilc::TransferMatrix& G = *g.model;
+  out << "  model (rows: outputs, columns: inputs " << join(names) << "):\n";
+  bool stable = true;
+  double largest = 0.0;
+  for (int i = 0; i < G.outputs(); ++i) {
+    out << "    " << names[i] << ": [";
+    for (int j = 0; j < G.inputs(); ++j) {
+      out << (j ? ", " : "") << model_text(G(i, j));
+      const ilc::ModelSummary s = ilc::summarize_model(G(i, j));
+      stable = stable && s.stable;
+      for (auto p : s.poles) largest = std::max(largest, std::abs(p));
+    }
+    out << "]\n";
+  }
+  out << "  poles: largest |" << short_number(largest) << "|"
+      << (stable ? ", stable" : ", NOT stable") << (G.decoupled() ? "; decoupled" : "; coupled")
+      << "\n";
+}
+
+std::string kappa_text(const ilc::Vector& k) {
+  if (k.size() == 1) return short_number(k[0]);
+  std::vector<std::string> s;
+  for (double x : k) s.push_back(short_number(x));
+  return "[" + join(s) + "]";
+}
+
+/// ilc check (with_maps) and ilc design JOB.yaml for one group: the model, the design, and the
+/// block trial-to-trial map on the model and on each plant the --plant options make of it (a
+/// --plant for an axis of the group replaces that axis's diagonal entry G_ii of the model).
+void check_group(const Job& job, const GroupSpec& g, const std::vector<Plant>& plants,
+                 const CheckOptions& o, std::optional<ilc::MapMethod> method, bool with_maps,
+                 std::ostream& out, std::vector<std::string>& warnings, std::string& json,
+                 bool& first_json) {
+  const AxisSpec& d = g.design;
+  const bool kalman = is_kalman(d.algorithm);
+  const std::vector<std::string> names = group_axis_names(job, g);
+  const std::string title = "group " + g.name + " (" + join(names) + ")";
+  if (!o.json) {
+    out << title << " (" << to_string(d.algorithm);
+    if (kalman)
+      out << ", gain "
+          << (g.gain_structure == ilc::GainStructure::per_output ? "per_output" : "scalar");
+    out << "):\n";
+    print_group_model(g, names, out);
+    if (kalman) {
+      print_group_kalman_summary(job, g, names, out);
+    } else {
+      out << "  " << family_summary(d) << "\n";
+      if (d.algorithm == AlgorithmKind::gradient)
+        out << "  Q: "
+            << (d.q_filter ? "Butterworth order " + std::to_string(d.q_filter->order) +
+                                 ", cutoff " + format_number(d.q_filter->cutoff) + " on each axis"
+                           : std::string("identity"))
+            << "\n";
+    }
+  }
+  if (kalman && d.algorithm == AlgorithmKind::adaptive && d.delta_g == 0.0)
+    warnings.push_back(where(job, g, "algorithm") +
+                       ": algorithm adaptive with delta_g 0 is the kalman algorithm (r_Delta,k = "
+                       "r_delta_d); delta_g > 0 makes kappa rise when u changes");
+  const bool weighted = kalman || d.algorithm == AlgorithmKind::norm_optimal;
+  const std::optional<FilterSpec>& filter = weighted ? d.weight_filter : d.q_filter;
+  if (o.band && filter && filter->cutoff > *o.band)
+    warnings.push_back(where(job, g, weighted ? "weight_filter" : "q_filter") + ": cutoff " +
+                       format_number(filter->cutoff) + " is above the band " +
+                       format_number(*o.band) + " where the model was identified");
+  if (!with_maps) return;
+  const std::optional<ilc::MimoTrialMap> map =
+      library_call(where(job, g, "algorithm"), [&] { return group_trial_map(g, job.samples); });
+  if (!map) {
+    if (!o.json)
+      out << "  no group map for algorithm " << to_string(d.algorithm)
+          << " in the library: not analysed\n";
+    return;
+  }
+  std::vector<std::pair<std::string, ilc::TransferMatrix>> cases{{"model", *g.model}};
+  for (const auto& p : plants) {
+    const auto it = std::find(names.begin(), names.end(), p.axis);
+    if (it == names.end()) continue;
+    const int i = static_cast<int>(it - names.begin());
+    std::vector<std::vector<ilc::TransferFunction>> entries = g.model->entries();
+    entries[i][i] = p.P;
+    cases.emplace_back(p.axis + "=" + p.text, ilc::TransferMatrix(std::move(entries)));
+  }
+  const auto [kmin, kmax] = kalman ? kappa_range(g) : std::pair<double, double>{NAN, NAN};
+  std::optional<bool> model_monotonic;
+  for (const auto& plant_case : cases) {
+    // Named references, not a structured binding: clang 14 cannot capture one in a lambda.
+    const std::string& name = plant_case.first;
+    const ilc::TransferMatrix& P = plant_case.second;
+    const ilc::MimoMapReport r = library_call(where(job, g, "algorithm") + ": plant " + name, [&] {
+      return ilc::analyse_mimo_trial_map(*map, P, job.samples, method);
+    });
+    if (name == "model")
+      model_monotonic = r.monotonic();
+    else if (model_monotonic && *model_monotonic && !r.monotonic())
+      warnings.push_back(where(job, g, "algorithm") +
+                         ": monotonic for the model but not for plant " + name + " (norm " +
+                         short_number(r.norm) + ")");
+    if (o.json) {
+      std::string axes_json = "[";
+      for (std::size_t i = 0; i < names.size(); ++i)
+        axes_json += std::string(i ? ", " : "") + json_string(names[i]);
+      json += std::string(first_json ? "" : ", ") + "{\"group\": " + json_string(g.name) +
+              ", \"axes\": " + axes_json + "], \"plant\": " + json_string(name) +
+              ", \"method\": " + json_string(ilc::to_string(r.method)) +
+              ", \"rho\": " + json_number(r.rho) + ", \"norm\": " + json_number(r.norm) +
+              ", \"converges\": " + (r.converges() ? "true" : "false") +
+              ", \"monotonic\": " + (r.monotonic() ? "true" : "false") +
+              ", \"kappa_min\": " + json_number(kmin) + ", \"kappa_max\": " + json_number(kmax);
+      if (kalman)
+        json += ", \"kappa_rho\": " + json_list(r.kappa_rho_per_output) +
+                ", \"kappa_norm\": " + json_list(r.kappa_norm_per_output);
+      if (r.map == ilc::MapKind::error)
+        json += ", \"map\": \"error\", \"error_from\": " + std::to_string(r.error_from) +
+                ", \"input_rho\": " + json_number(r.input_rho) +
+                ", \"input_norm\": " + json_number(r.input_norm);
+      json += "}";
+      first_json = false;
+      continue;
+    }
+    out << "  plant " << name << ": method " << ilc::to_string(r.method) << ", rho "
+        << short_number(r.rho) << ", norm " << short_number(r.norm);
+    if (kalman) out << " (at kappa " << kappa_text(r.kappa_norm_per_output) << ")";
+    if (r.map == ilc::MapKind::error) {
+      out << " of the error map";
+      if (r.method == ilc::MapMethod::lifted && r.error_from > 0)
+        out << " on the samples t >= " << r.error_from;
+      out << " (the input map: rho " << short_number(r.input_rho) << ", norm "
+          << short_number(r.input_norm) << ")";
+    }
+    out << ": " << (r.converges() ? "converges" : "DOES NOT CONVERGE") << ", "
+        << (r.monotonic() ? "monotonic" : "not monotonic") << "\n";
+  }
+}
+
 int run_check(const CheckOptions& o, std::ostream& out, std::ostream& err, bool with_maps) {
   const Job job = parse_job(read_file(o.job), o.job.string());
   std::vector<Plant> plants;
@@ -583,7 +966,15 @@ int run_check(const CheckOptions& o, std::ostream& out, std::ostream& err, bool 
   std::vector<std::string> warnings;
   std::string json = "[", plot = "{\"samples\": " + std::to_string(job.samples) + ", \"axes\": [";
   bool first_json = true;
+  bool first_plot = true;
   for (std::size_t ai = 0; ai < job.axes.size(); ++ai) {
+    // A group is checked as one, where its first axis is in the job's order.
+    if (const auto gi = group_index(job, static_cast<int>(ai))) {
+      const GroupSpec& g = job.groups[*gi];
+      if (static_cast<int>(ai) == *std::min_element(g.axes.begin(), g.axes.end()))
+        check_group(job, g, plants, o, method, with_maps, out, warnings, json, first_json);
+      continue;
+    }
     const AxisSpec& a = job.axes[ai];
     const bool kalman = is_kalman(a.algorithm);
     if (!o.json) out << a.name << " (" << to_string(a.algorithm) << "):\n";
@@ -718,15 +1109,23 @@ int run_check(const CheckOptions& o, std::ostream& out, std::ostream& err, bool 
             ", \"method\": " + json_string(ilc::to_string(r.method)) + "}";
       }
     }
-    if (o.plot)
-      plot += std::string(ai ? ", " : "") + "{\"axis\": " + json_string(a.name) +
+    if (o.plot) {
+      plot += std::string(first_plot ? "" : ", ") + "{\"axis\": " + json_string(a.name) +
               ", \"algorithm\": " + json_string(std::string(to_string(a.algorithm))) +
               ", \"kappa_min\": " + json_number(kmin) + ", \"kappa_max\": " + json_number(kmax) +
               ", \"cutoff\": " + json_number(filter ? filter->cutoff : NAN) +
               ", \"band\": " + json_number(o.band.value_or(NAN)) + ", \"plants\": [" + plot_plants +
               "]}";
+      first_plot = false;
+    }
   }
   if (o.json) out << json << "]\n";
+  if (o.plot && !job.groups.empty())
+    warnings.push_back("--plot draws the axes learned alone; the groups (" + [&] {
+      std::vector<std::string> g;
+      for (const auto& x : job.groups) g.push_back(x.name);
+      return join(g);
+    }() + ") are not drawn");
   for (const auto& w : warnings) err << "warning: " << w << "\n";
   if (o.plot) {
     make_directory(*o.plot, "--plot");
@@ -858,6 +1257,8 @@ WorkflowDispatch add_workflow_commands(CLI::App& app) {
   c_excite->add_option("--axes", excite->axes, "Column names, comma separated")
       ->required()
       ->type_name("A,B");
+  c_excite->add_flag("--group", excite->group,
+                     "The axes are one group: uncorrelated columns (prbs: whole periods)");
   c_excite->add_option("--out", excite->out, "The CSV file to write")
       ->required()
       ->type_name("U.csv");
@@ -879,6 +1280,13 @@ WorkflowDispatch add_workflow_commands(CLI::App& app) {
       ->capture_default_str();
   c_identify->add_option("--axis", identify->axis, "Identify only this axis");
   c_identify
+      ->add_option("--group", identify->group,
+                   "One MIMO ARX model of these axes (each output on all inputs) and its "
+                   "groups: entry")
+      ->type_name("A,B[,C]");
+  c_identify->add_option("--name", identify->name,
+                         "The group's name in its groups: entry (default: group)");
+  c_identify
       ->add_option("--band", identify->band,
                    "Band (fraction of Nyquist) for the model-error maximum")
       ->capture_default_str();
@@ -887,7 +1295,9 @@ WorkflowDispatch add_workflow_commands(CLI::App& app) {
                    "FIR order of the model-error model (0: min(30, N/4))")
       ->capture_default_str();
   c_identify->add_flag("--json", identify->json,
-                       "A JSON list of {axis, num, den, fit_percent, residual_variance}");
+                       "A JSON list of {axis, num, den, fit_percent, residual_variance}; with "
+                       "--group one {group, axes, transfer, fit_percent, prediction_fit_percent, "
+                       "residual_variance}");
 
   auto noise = std::make_shared<NoiseOptions>();
   auto* c_noise =

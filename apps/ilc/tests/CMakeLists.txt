@@ -6,7 +6,8 @@ add_executable(ilc_app_tests tool.cpp test_csv.cpp test_job.cpp test_learning.cp
                              test_bad_input.cpp test_safety.cpp test_store.cpp test_workflow.cpp
                              test_prune.cpp test_signal_files.cpp
                              test_families_tool.cpp test_model_free_tool.cpp
-                             test_constraints_tool.cpp)
+                             test_constraints_tool.cpp
+                             test_groups_workflow.cpp)
 target_include_directories(ilc_app_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(ilc_app_tests PRIVATE ilc_app PkgConfig::XXHASH GTest::gtest GTest::gtest_main ilc_warnings)
 target_compile_definitions(ilc_app_tests PRIVATE ILC_EXE="$<TARGET_FILE:ilc_cli>"

@@ -1,0 +1,319 @@
+// End-to-end tests of the design workflow for groups of coupled axes (issue 15): `ilc excite
+// --group`, `ilc identify --group`, and `ilc check` / `ilc design` on a job with `groups:`.
+// Each number the tool prints is checked against an independent computation done here: the
+// sample cross-correlation of the columns, a least-squares solve of a regression built by loops,
+// and the eigenvalues of the lifted block trial-to-trial map.
+#include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
+
+#include <Eigen/QR>
+#include <cmath>
+#include <ilc/ilc.hpp>
+#include <random>
+
+#include "numbers.hpp"
+#include "tool.hpp"
+
+namespace ilc::test {
+namespace {
+
+/// r_ab(tau) = sum_{t < P} u_a(t) u_b((t + tau) mod P) / (P A_a A_b): the normalised circular
+/// sample cross-correlation over the first P samples (ilc/excitation.hpp's definition).
+double cross_correlation(const Eigen::VectorXd& a, const Eigen::VectorXd& b, Eigen::Index P,
+                         Eigen::Index tau) {
+  const double Aa = a.head(P).cwiseAbs().maxCoeff(), Ab = b.head(P).cwiseAbs().maxCoeff();
+  long double s = 0;
+  for (Eigen::Index t = 0; t < P; ++t) s += a[t] * b[((t + tau) % P + P) % P];
+  return static_cast<double>(s / (static_cast<long double>(P) * Aa * Ab));
+}
+
+Result excite(const ScratchDir& dir, const std::string& kind, long samples, const std::string& band,
+              const std::string& axes, bool group = true) {
+  std::vector<std::string> args = {"excite",      "--samples", std::to_string(samples),
+                                   "--amplitude", "0.5",       "--kind",
+                                   kind,          "--band",    band,
+                                   "--seed",      "7",         "--axes",
+                                   axes,          "--out",     "u.csv"};
+  if (group) args.push_back("--group");
+  return run_ilc(args, dir.path());
+}
+
+TEST(GroupsWorkflow, ExciteGroupPrbsColumnsAreShiftedSequencesWithCrossCorrelationOneOverL) {
+  ScratchDir dir;
+  const int m = 3;
+  ExcitationOptions e{1000, 0.5, ExcitationKind::prbs, 0.5, 7};
+  const Eigen::Index P = excitation_group_period(e, m);  // 511 clocks of 2 samples at n = 1000
+  ASSERT_EQ(P, 511 * 2);
+  e.samples = 2 * P;  // two whole periods
+  const auto r = excite(dir, "prbs", 2 * P, "0.5", "a,b,c");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("; one group: shifted m-sequences, period 1022 samples"), std::string::npos)
+      << r.out;
+  const auto u = read_csv(dir / "u.csv", {"a", "b", "c"}, 2 * P);
+  const Matrix lib = excitation_group(e, m);
+  for (int j = 0; j < m; ++j) {
+    EXPECT_TRUE(bit_equal(u[j], lib.col(j))) << "column " << j;
+    EXPECT_EQ(u[j].cwiseAbs().minCoeff(), 0.5);  // every sample is +-A
+    EXPECT_EQ(u[j].cwiseAbs().maxCoeff(), 0.5);
+    EXPECT_TRUE(bit_equal(u[j].head(P), u[j].tail(P))) << "periodic, column " << j;
+  }
+  // The promise: |r_ab(tau)| = 1 / L for |tau| <= (S - 1) h, L = 511, h = 2, S = floor(L / m).
+  const Eigen::Index L = 511, h = 2, S = L / m;
+  double worst = 0.0;
+  for (int a = 0; a < m; ++a) {
+    EXPECT_NEAR(cross_correlation(u[a], u[a], P, 0), 1.0, 1e-15);
+    for (int b = 0; b < m; ++b) {
+      if (a == b) continue;
+      for (Eigen::Index tau = -(S - 1) * h; tau <= (S - 1) * h; ++tau) {
+        const double rab = cross_correlation(u[a], u[b], P, tau);
+        worst = std::max(worst, std::abs(std::abs(rab) - 1.0 / L));
+      }
+    }
+  }
+  EXPECT_LT(worst, 1e-14) << "largest deviation of |r_ab| from 1/L";
+
+  // Without --group the columns are the independent excitation(e, j), as before the groups, and
+  // their cross-correlation is far above 1/L at some lag of the same window.
+  ASSERT_EQ(excite(dir, "prbs", 2 * P, "0.5", "a,b,c", false).status, 0);
+  const auto v = read_csv(dir / "u.csv", {"a", "b", "c"}, 2 * P);
+  double largest = 0.0;
+  for (int j = 0; j < m; ++j) EXPECT_TRUE(bit_equal(v[j], excitation(e, j)));
+  for (Eigen::Index tau = -(S - 1) * h; tau <= (S - 1) * h; ++tau)
+    largest = std::max(largest, std::abs(cross_correlation(v[0], v[1], P, tau)));
+  EXPECT_GT(largest, 10.0 / L);
+}
+
+TEST(GroupsWorkflow, ExciteGroupMultisineHasZeroCrossCorrelationAtEveryLag) {
+  ScratchDir dir;
+  const long n = 300;
+  const auto r = excite(dir, "multisine", n, "0.6", "joint2,joint3");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("; one group: disjoint DFT bins, cross-correlation 0 at every lag"),
+            std::string::npos)
+      << r.out;
+  const auto u = read_csv(dir / "u.csv", {"joint2", "joint3"}, n);
+  const Matrix lib = excitation_group({n, 0.5, ExcitationKind::multisine, 0.6, 7}, 2);
+  double worst = 0.0;
+  for (Eigen::Index tau = 0; tau < n; ++tau)
+    worst = std::max(worst, std::abs(cross_correlation(u[0], u[1], n, tau)));
+  EXPECT_LT(worst, 1e-13);
+  for (int j = 0; j < 2; ++j) {
+    EXPECT_TRUE(bit_equal(u[j], lib.col(j)));
+    EXPECT_LE(u[j].cwiseAbs().maxCoeff(), 0.5);
+  }
+  // Zero-lag only for steps: orthogonal levels, zero means.
+  ASSERT_EQ(excite(dir, "steps", n, "0.2", "joint2,joint3").status, 0);
+  const auto s = read_csv(dir / "u.csv", {"joint2", "joint3"}, n);
+  EXPECT_LT(std::abs(cross_correlation(s[0], s[1], n, 0)), 1e-13);
+  EXPECT_LT(std::abs(s[0].mean()) / 0.5, 1e-13);
+  EXPECT_LT(std::abs(s[1].mean()) / 0.5, 1e-13);
+}
+
+TEST(GroupsWorkflow, ExciteGroupBadInputNamesTheNearestWholePeriods) {
+  ScratchDir dir;
+  // 1000 samples at band 1: L = 511, P = 511. The counts of whole periods nearest to 1000,
+  // found by a scan with the library's period.
+  ExcitationOptions e{1000, 0.5, ExcitationKind::prbs, 1.0, 7};
+  auto valid = [&](long t) {
+    e.samples = t;
+    return t % excitation_group_period(e, 2) == 0;
+  };
+  long below = 1000, above = 1000;
+  while (!valid(below)) --below;
+  while (!valid(above)) ++above;
+  EXPECT_EQ(below, 511);
+  EXPECT_EQ(above, 1022);
+  auto r = excite(dir, "prbs", 1000, "1", "a,b");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_EQ(r.err,
+            "ilc: error: --samples 1000: not a whole number of the group's prbs periods (511 "
+            "samples), expected a multiple such as 511 or 1022\n");
+  EXPECT_FALSE(fs::exists(dir / "u.csv"));
+  // Just below a longer sequence: 2046 holds L = 1023 twice; 2047 is one period of L = 2047.
+  r = excite(dir, "prbs", 2047, "1", "a,b");
+  EXPECT_EQ(r.status, 0) << r.err;
+  r = excite(dir, "prbs", 2045, "1", "a,b");
+  EXPECT_EQ(r.err,
+            "ilc: error: --samples 2045: not a whole number of the group's prbs periods (1023 "
+            "samples), expected a multiple such as 1023 or 2046\n");
+  r = excite(dir, "prbs", 1022, "1", "a");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_EQ(r.err,
+            "ilc: error: --group: --axes 'a' names 1 axis, expected at least 2 (the axes of the "
+            "group)\n");
+  // Too few clocks for the channels: the library's message, after the command.
+  r = excite(dir, "prbs", 3, "1", "a,b,c,d");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_EQ(r.err,
+            "ilc: error: excite --group: excitation samples 3 hold a prbs period of 3 clocks of 1 "
+            "samples, expected at least 4 clocks for 4 channels\n");
+}
+
+// A coupled 2 x 2 ARX plant (row i over its own A_i): y_i(t) = -a_i1 y_i(t-1) - a_i2 y_i(t-2)
+// + sum_j (b_ij1 u_j(t-1) + b_ij2 u_j(t-2)) + e_i(t).
+struct CoupledArx {
+  double a[2][2] = {{-1.5, 0.7}, {-1.2, 0.5}};
+  double b[2][2][2] = {{{0.10, 0.05}, {0.04, -0.02}}, {{-0.03, 0.06}, {0.08, 0.03}}};
+};
+
+std::vector<Eigen::VectorXd> simulate(const CoupledArx& g, const std::vector<Eigen::VectorXd>& u,
+                                      double noise_sd, std::uint64_t seed) {
+  const Eigen::Index n = u[0].size();
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> N(0.0, noise_sd);
+  std::vector<Eigen::VectorXd> y(2, Eigen::VectorXd::Zero(n));
+  for (Eigen::Index t = 0; t < n; ++t)
+    for (int i = 0; i < 2; ++i) {
+      double v = N(rng);
+      for (int k = 1; k <= 2; ++k) {
+        if (t - k < 0) continue;
+        v -= g.a[i][k - 1] * y[i][t - k];
+        for (int j = 0; j < 2; ++j) v += g.b[i][j][k - 1] * u[j][t - k];
+      }
+      y[i][t] = v;
+    }
+  return y;
+}
+
+std::vector<double> numbers(const YAML::Node& list) {
+  std::vector<double> v;
+  for (const auto& x : list) v.push_back(x.as<double>());
+  return v;
+}
+
+TEST(GroupsWorkflow, IdentifyGroupEqualsADirectLeastSquaresSolveOfTheRegressionByLoops) {
+  ScratchDir dir;
+  const long n = 1022;  // two periods of L = 511
+  ASSERT_EQ(excite(dir, "prbs", n, "1", "joint2,joint3").status, 0);
+  const auto u = read_csv(dir / "u.csv", {"joint2", "joint3"}, n);
+  const CoupledArx plant;
+  const auto y = simulate(plant, u, 0.01, 5);
+  write_text(dir / "y.csv", csv({"joint2", "joint3"}, y));
+
+  auto r = run_ilc({"identify", "--input", "u.csv", "--output", "y.csv", "--order", "2,2",
+                    "--delay", "1", "--group", "joint2,joint3", "--name", "arm", "--json"},
+                   dir.path());
+  ASSERT_EQ(r.status, 0) << r.err;
+  const YAML::Node json = YAML::Load(r.out);  // JSON is YAML's flow style
+  EXPECT_EQ(json["group"].as<std::string>(), "arm");
+  ASSERT_EQ(json["axes"].size(), 2u);
+  EXPECT_EQ(json["axes"][0].as<std::string>(), "joint2");
+  EXPECT_EQ(json["axes"][1].as<std::string>(), "joint3");
+  ASSERT_EQ(json["transfer"].size(), 2u);
+
+  // The direct solve: per output i the rows t = 2 .. n-1 of
+  //   [-y_i(t-1), -y_i(t-2), u_0(t-1), u_0(t-2), u_1(t-1), u_1(t-2)] theta_i = y_i(t).
+  for (int i = 0; i < 2; ++i) {
+    Eigen::MatrixXd Phi(n - 2, 6);
+    Eigen::VectorXd rhs(n - 2);
+    for (Eigen::Index t = 2; t < n; ++t) {
+      Phi(t - 2, 0) = -y[i][t - 1];
+      Phi(t - 2, 1) = -y[i][t - 2];
+      for (int j = 0; j < 2; ++j) {
+        Phi(t - 2, 2 + 2 * j) = u[j][t - 1];
+        Phi(t - 2, 3 + 2 * j) = u[j][t - 2];
+      }
+      rhs[t - 2] = y[i][t];
+    }
+    const Eigen::VectorXd theta = Phi.colPivHouseholderQr().solve(rhs);
+    const YAML::Node row = json["transfer"][i];
+    ASSERT_EQ(row.size(), 2u);
+    for (int j = 0; j < 2; ++j) {
+      const std::vector<double> num = numbers(row[j]["num"]), den = numbers(row[j]["den"]);
+      ASSERT_EQ(den.size(), 3u);
+      ASSERT_EQ(num.size(), 3u);
+      EXPECT_EQ(den[0], 1.0);
+      EXPECT_EQ(num[0], 0.0);  // the delay
+      EXPECT_NEAR(den[1], theta[0], 1e-9);
+      EXPECT_NEAR(den[2], theta[1], 1e-9);
+      EXPECT_NEAR(num[1], theta[2 + 2 * j], 1e-9) << "G" << i << j;
+      EXPECT_NEAR(num[2], theta[3 + 2 * j], 1e-9) << "G" << i << j;
+      // And the estimate is near the plant (noise sd 0.01 against outputs of about 0.5).
+      EXPECT_NEAR(num[1], plant.b[i][j][0], 5e-3) << "G" << i << j;
+      EXPECT_NEAR(den[1], plant.a[i][0], 5e-3);
+    }
+    // fit_percent: the identified model simulated from rest, by loops.
+    Eigen::VectorXd ysim = Eigen::VectorXd::Zero(n);
+    for (Eigen::Index t = 0; t < n; ++t)
+      for (int k = 1; k <= 2; ++k) {
+        if (t - k < 0) continue;
+        ysim[t] -= theta[k - 1] * ysim[t - k];
+        for (int j = 0; j < 2; ++j) ysim[t] += theta[2 + 2 * j + k - 1] * u[j][t - k];
+      }
+    const double fit =
+        100.0 * (1.0 - (y[i] - ysim).norm() / (y[i].array() - y[i].mean()).matrix().norm());
+    EXPECT_NEAR(json["fit_percent"][i].as<double>(), fit, 1e-7);
+    EXPECT_GT(fit, 90.0);
+    // residual_variance = |rhs - Phi theta|^2 / (N_eq - np).
+    EXPECT_NEAR(json["residual_variance"][i].as<double>() /
+                    ((rhs - Phi * theta).squaredNorm() / (n - 2 - 6)),
+                1.0, 1e-9);
+  }
+
+  // The text form: the fit per output and a groups: entry that is YAML with the same numbers.
+  r = run_ilc({"identify", "--input", "u.csv", "--output", "y.csv", "--order", "2,2", "--group",
+               "joint2,joint3", "--name", "arm"},
+              dir.path());
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(r.out.rfind("group arm (joint2, joint3): MIMO ARX, each output on all inputs, na 2, "
+                        "nb 2, nk 1\n  joint2: fit_percent ",
+                        0),
+            0u)
+      << r.out;
+  const auto at = r.out.find("\ngroups:\n");
+  ASSERT_NE(at, std::string::npos) << r.out;
+  const YAML::Node entry = YAML::Load(r.out.substr(at + 1))["groups"];
+  ASSERT_EQ(entry.size(), 1u);
+  EXPECT_EQ(entry[0]["name"].as<std::string>(), "arm");
+  EXPECT_EQ(entry[0]["axes"][1].as<std::string>(), "joint3");
+  const YAML::Node transfer = entry[0]["model"]["transfer"];
+  for (int i = 0; i < 2; ++i)
+    for (int j = 0; j < 2; ++j) {
+      EXPECT_EQ(numbers(transfer[i][j]["num"]), numbers(json["transfer"][i][j]["num"]));
+      EXPECT_EQ(numbers(transfer[i][j]["den"]), numbers(json["transfer"][i][j]["den"]));
+    }
+}
+
+TEST(GroupsWorkflow, IdentifyGroupBadInput) {
+  ScratchDir dir;
+  ASSERT_EQ(excite(dir, "prbs", 62, "1", "a,b").status, 0);
+  const auto u = read_csv(dir / "u.csv", {"a", "b"}, 62);
+  write_text(dir / "y.csv", csv({"a", "b"}, simulate(CoupledArx{}, u, 0.0, 1)));
+  write_text(dir / "zero.csv", csv({"a", "b"}, {u[0], Eigen::VectorXd::Zero(62)}));
+  const std::vector<std::string> base = {"identify", "--input", "u.csv", "--output",
+                                         "y.csv",    "--order", "1,1"};
+  struct Case {
+    std::vector<std::string> args;
+    std::string message;
+  };
+  const std::vector<Case> cases = {
+      {{"--group", "a"}, "--group 'a': 1 axis, expected at least 2 axes separated by commas"},
+      {{"--group", "a,a"}, "--group 'a,a': axis 'a' given twice"},
+      {{"--group", "a,c"}, "u.csv: no column 'c', expected one of a, b"},
+      {{"--group", "a,b", "--axis", "a"},
+       "--group 'a,b' and --axis 'a': give one, expected --axis for one SISO model or --group "
+       "for a MIMO one"},
+      {{"--name", "arm"}, "--name 'arm': names a group, expected it with --group A,B"},
+      {{"--group", "a,b", "--name", "my arm"},
+       "--name 'my arm': not a plain name, expected letters, digits, '_' or '-' (no spaces or "
+       "YAML punctuation)"},
+  };
+  for (const auto& c : cases) {
+    std::vector<std::string> args = base;
+    args.insert(args.end(), c.args.begin(), c.args.end());
+    const auto r = run_ilc(args, dir.path());
+    EXPECT_EQ(r.status, 2) << c.message;
+    EXPECT_EQ(r.err, "ilc: error: " + c.message + "\n");
+  }
+  // An input that excites nothing: the library's message after the files and the group.
+  const auto r = run_ilc(
+      {"identify", "--input", "zero.csv", "--output", "y.csv", "--order", "1,1", "--group", "a,b"},
+      dir.path());
+  EXPECT_EQ(r.status, 2);
+  EXPECT_EQ(r.err.rfind("ilc: error: zero.csv, y.csv: group group (a, b): ", 0), 0u) << r.err;
+  EXPECT_NE(r.err.find("input 1"), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+}
+
+}  // namespace
+}  // namespace ilc::test
