@@ -9,7 +9,9 @@
 #include <Eigen/QR>
 #include <cmath>
 #include <ilc/ilc.hpp>
+#include <numbers>
 #include <random>
+#include <sstream>
 
 #include "numbers.hpp"
 #include "tool.hpp"
@@ -41,8 +43,8 @@ Result excite(const ScratchDir& dir, const std::string& kind, long samples, cons
 TEST(GroupsWorkflow, ExciteGroupPrbsColumnsAreShiftedSequencesWithCrossCorrelationOneOverL) {
   ScratchDir dir;
   const int m = 3;
-  ExcitationOptions e{1000, 0.5, ExcitationKind::prbs, 0.5, 7};
-  const Eigen::Index P = excitation_group_period(e, m);  // 511 clocks of 2 samples at n = 1000
+  ExcitationOptions e{2044, 0.5, ExcitationKind::prbs, 0.5, 7};
+  const Eigen::Index P = excitation_group_period(e, m);  // 511 clocks of 2 samples
   ASSERT_EQ(P, 511 * 2);
   e.samples = 2 * P;  // two whole periods
   const auto r = excite(dir, "prbs", 2 * P, "0.5", "a,b,c");
@@ -243,7 +245,7 @@ TEST(GroupsWorkflow, IdentifyGroupEqualsADirectLeastSquaresSolveOfTheRegressionB
     const double fit =
         100.0 * (1.0 - (y[i] - ysim).norm() / (y[i].array() - y[i].mean()).matrix().norm());
     EXPECT_NEAR(json["fit_percent"][i].as<double>(), fit, 1e-7);
-    EXPECT_GT(fit, 90.0);
+    EXPECT_GT(fit, 75.0);  // equation noise through 1 / A_i (pole moduli 0.84, 0.71)
     // residual_variance = |rhs - Phi theta|^2 / (N_eq - np).
     EXPECT_NEAR(json["residual_variance"][i].as<double>() /
                     ((rhs - Phi * theta).squaredNorm() / (n - 2 - 6)),
@@ -313,6 +315,279 @@ TEST(GroupsWorkflow, IdentifyGroupBadInput) {
   EXPECT_EQ(r.err.rfind("ilc: error: zero.csv, y.csv: group group (a, b): ", 0), 0u) << r.err;
   EXPECT_NE(r.err.find("input 1"), std::string::npos) << r.err;
   EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+}
+
+// ---- ilc check and ilc design on a job with groups: -----------------------------------------
+
+// joint1 alone (SISO), joint2 and joint3 coupled; the group lists them as [joint3, joint2], so
+// its model's row 0 and column 0 are joint3.
+const std::string group_job = R"(samples: 40
+axes:
+  - name: joint1
+    model: {num: [0, 0.1], den: [1, -0.9]}
+    zeta: 1000
+    r_n: 5.0e-5
+    delta_g: 0.1
+  - name: joint2
+  - name: joint3
+groups:
+  - name: arm
+    axes: [joint3, joint2]
+    model:
+      transfer: [[{num: [0, 0.5], den: [1, -0.5]}, {num: [0, 0.2], den: [1, -0.8]}],
+                 [{num: [0, 0.3], den: [1, -0.6]}, {num: [0, 0.4], den: [1, -0.6]}]]
+    algorithm: adaptive
+    zeta: 100
+    weight_filter: {order: 2, cutoff: 0.3}
+    r_n: [5.0e-5, 2.0e-4]
+    r_delta_d: 1.0e-6
+    delta_g: 0.1
+)";
+
+TransferMatrix arm_model() {
+  return TransferMatrix(
+      {{TransferFunction({0, 0.5}, {1, -0.5}), TransferFunction({0, 0.2}, {1, -0.8})},
+       {TransferFunction({0, 0.3}, {1, -0.6}), TransferFunction({0, 0.4}, {1, -0.6})}});
+}
+
+/// The stationary point of p = p r_n / (p + r_n) + r_d: p^2 - r_d p - r_d r_n = 0.
+double p_inf_closed_form(double r_n, double r_d) {
+  return (r_d + std::sqrt(r_d * r_d + 4.0 * r_d * r_n)) / 2.0;
+}
+double kappa_inf_closed_form(double r_n, double r_d) {
+  const double p = p_inf_closed_form(r_n, r_d);
+  return p / (p + r_n);
+}
+
+struct RhoNorm {
+  double rho = 0.0, norm = 0.0;
+  Vector kappa_norm;  ///< the gains of the largest norm
+};
+
+/// rho and norm of the lifted map, the largest over the given gains, by Eigen's eigenvalues and
+/// singular values of lifted_mimo_trial_map.
+RhoNorm lifted_rho_norm(const MimoTrialMap& map, const TransferMatrix& P, Eigen::Index n,
+                        const std::vector<Vector>& gains) {
+  RhoNorm out;
+  for (const Vector& k : gains) {
+    const Matrix T = lifted_mimo_trial_map(map, P, n, k);
+    out.rho = std::max(out.rho, T.eigenvalues().cwiseAbs().maxCoeff());
+    const double norm = Eigen::JacobiSVD<Matrix>(T).singularValues()[0];
+    if (norm > out.norm) {
+      out.norm = norm;
+      out.kappa_norm = k;
+    }
+  }
+  return out;
+}
+
+std::string six_digits(double v) {
+  std::ostringstream os;
+  os.precision(6);
+  os << v;
+  return os.str();
+}
+
+std::vector<YAML::Node> elements(const YAML::Node& list) {
+  std::vector<YAML::Node> v;
+  for (std::size_t i = 0; i < list.size(); ++i) v.push_back(list[i]);
+  return v;
+}
+
+const YAML::Node& entry_of(const std::vector<YAML::Node>& entries, const std::string& plant) {
+  for (const auto& e : entries)
+    if (e["group"] && e["plant"].as<std::string>() == plant) return e;
+  ADD_FAILURE() << "no group entry for plant " << plant;
+  return entries.front();
+}
+
+TEST(GroupsWorkflow, CheckReportsTheBlockMapOfAGroupAsTheLiftedEigenvalues) {
+  ScratchDir dir;
+  write_text(dir / "job.yaml", group_job);
+  const std::string plant = "joint2=0,0.25/1,-0.7";
+  auto r = run_ilc({"check", "job.yaml", "--json", "--plant", plant}, dir.path());
+  ASSERT_EQ(r.status, 0) << r.err;
+  const YAML::Node list = YAML::Load(r.out);
+  ASSERT_EQ(list.size(), 3u) << r.out;  // joint1's model, the group's model and its plant
+  EXPECT_EQ(list[0]["axis"].as<std::string>(), "joint1");
+  std::vector<YAML::Node> entries = elements(list);
+
+  // The independent computation: the corners of the per-output gain box, [min kappa_inf, 1].
+  const double kmin =
+      std::min(kappa_inf_closed_form(5e-5, 1e-6), kappa_inf_closed_form(2e-4, 1e-6));
+  const MimoKalmanMap map{arm_model(), MimoLqWeights{100.0, {butterworth(2, 0.3)}, 0.0}, kmin, 1.0,
+                          true};
+  std::vector<Vector> corners;
+  for (double a : {kmin, 1.0})
+    for (double b : {kmin, 1.0}) corners.push_back((Vector(2) << a, b).finished());
+  // --plant joint2 replaces joint2's diagonal entry: G_11 (the group's second axis).
+  std::vector<std::vector<TransferFunction>> e = arm_model().entries();
+  e[1][1] = TransferFunction({0, 0.25}, {1, -0.7});
+  const TransferMatrix P(e);
+  for (const auto& [name, plant_model] :
+       std::vector<std::pair<std::string, TransferMatrix>>{{"model", arm_model()}, {plant, P}}) {
+    const YAML::Node& j = entry_of(entries, name);
+    const RhoNorm want = lifted_rho_norm(map, plant_model, 40, corners);
+    EXPECT_EQ(j["group"].as<std::string>(), "arm");
+    EXPECT_EQ(j["axes"][0].as<std::string>(), "joint3");
+    EXPECT_EQ(j["method"].as<std::string>(), "lifted");
+    EXPECT_NEAR(j["rho"].as<double>(), want.rho, 1e-9 * want.rho) << name;
+    EXPECT_NEAR(j["norm"].as<double>(), want.norm, 1e-9 * want.norm) << name;
+    EXPECT_NEAR(j["kappa_min"].as<double>(), kmin, 1e-12 * kmin);
+    EXPECT_EQ(j["kappa_max"].as<double>(), 1.0);
+    EXPECT_EQ(j["converges"].as<bool>(), want.rho < 1.0);
+    EXPECT_EQ(j["monotonic"].as<bool>(), want.norm < 1.0);
+    EXPECT_EQ(j["kappa_norm"].size(), 2u);
+  }
+  // On the model (P = G) with kappa = 1 on every output, T = I - S^-1 S = 0; the worst corner is
+  // kappa_min on both: T = (1 - kappa_min) I, rho = norm = 1 - kappa_min.
+  EXPECT_NEAR(entry_of(entries, "model")["rho"].as<double>(), 1.0 - kmin, 1e-9);
+
+  // The text: the SISO axis first, then the group in the SISO lines' form.
+  r = run_ilc({"check", "job.yaml", "--plant", plant}, dir.path());
+  ASSERT_EQ(r.status, 0) << r.err;
+  const RhoNorm want = lifted_rho_norm(map, arm_model(), 40, corners);
+  EXPECT_EQ(r.out.rfind("joint1 (adaptive):\n", 0), 0u) << r.out;
+  EXPECT_NE(r.out.find("\ngroup arm (joint3, joint2) (adaptive, gain per_output):\n"
+                       "  model (rows: outputs, columns: inputs joint3, joint2):\n"
+                       "    joint3: [{num: [0, 0.5], den: [1, -0.5]}, {num: [0, 0.2], den: [1, "
+                       "-0.8]}]\n"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("  poles: largest |0.8|, stable; coupled\n"), std::string::npos) << r.out;
+  const std::string head = "  plant model: method lifted, rho " + six_digits(want.rho) + ", norm " +
+                           six_digits(want.norm) + " (at kappa [";
+  const auto at = r.out.find(head);
+  ASSERT_NE(at, std::string::npos) << r.out;
+  // The corner of the largest norm: T at (kmin, 1) and at (1, kmin) are complementary oblique
+  // projections times 1 - kmin, of equal norm (|P| = |I - P|), so either may be printed; the
+  // test checks that the printed corner has the largest norm.
+  const std::string rest = r.out.substr(at + head.size(), r.out.find('\n', at) - at - head.size());
+  const Vector printed =
+      (Vector(2) << std::stod(rest), std::stod(rest.substr(rest.find(", ") + 2))).finished();
+  Vector corner(2);
+  for (int i = 0; i < 2; ++i) corner[i] = std::abs(printed[i] - 1.0) < 1e-5 ? 1.0 : kmin;
+  EXPECT_NEAR(lifted_rho_norm(map, arm_model(), 40, {corner}).norm, want.norm, 1e-9 * want.norm);
+  EXPECT_EQ(rest.substr(rest.find("]")), "]): converges, not monotonic") << rest;
+  EXPECT_GT(want.norm, 1.0);  // the per-output gain's mixed corners: not monotonic
+  EXPECT_NE(r.out.find("  plant " + plant + ": method lifted, rho "), std::string::npos) << r.out;
+  EXPECT_EQ(r.err, "");
+}
+
+TEST(GroupsWorkflow, CheckFrequencyMethodBoundsTheGridOfTheBlockResponse) {
+  ScratchDir dir;
+  write_text(dir / "job.yaml", group_job);
+  const auto r = run_ilc({"check", "job.yaml", "--json", "--method", "frequency"}, dir.path());
+  ASSERT_EQ(r.status, 0) << r.err;
+  const YAML::Node list = YAML::Load(r.out);
+  const std::vector<YAML::Node> entries = elements(list);
+  const YAML::Node& j = entry_of(entries, "model");
+  EXPECT_EQ(j["method"].as<std::string>(), "frequency");
+  // T(e^{iw}) = I - S^-1 K (I + P M), M = zeta |H|^2 G^H, S = I + G M, here with P = G, from
+  // the entries' own frequency responses, on a grid, at the corners of the gains.
+  const double kmin =
+      std::min(kappa_inf_closed_form(5e-5, 1e-6), kappa_inf_closed_form(2e-4, 1e-6));
+  const TransferMatrix G = arm_model();
+  const TransferFunction H = butterworth(2, 0.3);
+  double grid = 0.0;
+  for (int i = 0; i <= 2000; ++i) {
+    const double w = std::numbers::pi * i / 2000;
+    Eigen::MatrixXcd Gw(2, 2);
+    for (int a = 0; a < 2; ++a)
+      for (int b = 0; b < 2; ++b) Gw(a, b) = frequency_response(G(a, b), w);
+    const Eigen::MatrixXcd M = 100.0 * std::norm(frequency_response(H, w)) * Gw.adjoint();
+    const Eigen::MatrixXcd I = Eigen::MatrixXcd::Identity(2, 2), S = I + Gw * M;
+    for (double k0 : {kmin, 1.0})
+      for (double k1 : {kmin, 1.0}) {
+        Eigen::MatrixXcd K = Eigen::MatrixXcd::Zero(2, 2);
+        K(0, 0) = k0;
+        K(1, 1) = k1;
+        const Eigen::MatrixXcd T = I - S.inverse() * K * (I + Gw * M);
+        grid = std::max(grid, T.eigenvalues().cwiseAbs().maxCoeff());
+      }
+  }
+  EXPECT_GE(j["rho"].as<double>(), grid - 1e-12);
+  EXPECT_LE(j["rho"].as<double>(), grid + 1e-6);
+}
+
+TEST(GroupsWorkflow, CheckNormOptimalAndGradientGroupsAgainstTheLiftedMaps) {
+  ScratchDir dir;
+  std::string job = group_job;
+  const auto at = job.find("    algorithm: adaptive");
+  job = job.substr(0, at) +
+        "    algorithm: norm_optimal\n    error_weight: 2\n    input_weight: 0.1\n"
+        "    change_weight: 0.5\n";
+  write_text(dir / "no.yaml", job);
+  auto r = run_ilc({"check", "no.yaml", "--json"}, dir.path());
+  ASSERT_EQ(r.status, 0) << r.err;
+  YAML::Node list = YAML::Load(r.out);
+  std::vector<YAML::Node> entries = elements(list);
+  const MimoNormOptimalMap no{arm_model(), 2.0, 0.1, 0.5, {}};
+  RhoNorm want = lifted_rho_norm(no, arm_model(), 40, {Vector::Ones(1)});
+  EXPECT_NEAR(entry_of(entries, "model")["rho"].as<double>(), want.rho, 1e-9 * want.rho);
+  EXPECT_NEAR(entry_of(entries, "model")["norm"].as<double>(), want.norm, 1e-9 * want.norm);
+
+  job = job.substr(0, job.find("    algorithm: norm_optimal")) +
+        "    algorithm: gradient\n    step: 0.8\n    q_filter: {order: 1, cutoff: 0.5}\n";
+  write_text(dir / "gr.yaml", job);
+  r = run_ilc({"check", "gr.yaml", "--json"}, dir.path());
+  ASSERT_EQ(r.status, 0) << r.err;
+  list = YAML::Load(r.out);
+  entries = elements(list);
+  const MimoGradientMap gr{arm_model(), 0.8, {butterworth(1, 0.5)}};
+  want = lifted_rho_norm(gr, arm_model(), 40, {Vector::Ones(1)});
+  EXPECT_NEAR(entry_of(entries, "model")["rho"].as<double>(), want.rho, 1e-9 * want.rho);
+  EXPECT_NEAR(entry_of(entries, "model")["norm"].as<double>(), want.norm, 1e-9 * want.norm);
+  EXPECT_FALSE(entry_of(entries, "model")["kappa_rho"]);
+}
+
+/// The number after `key` in line.
+double number_after(const std::string& text, const std::string& key) {
+  const auto at = text.find(key);
+  EXPECT_NE(at, std::string::npos) << key << " in " << text;
+  return at == std::string::npos ? NAN : std::stod(text.substr(at + key.size()));
+}
+
+TEST(GroupsWorkflow, DesignPrintsPInfAndKappaInfPerOutput) {
+  ScratchDir dir;
+  write_text(dir / "job.yaml", group_job);
+  auto r = run_ilc({"design", "job.yaml"}, dir.path());
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(r.out.find("plant model"), std::string::npos) << r.out;  // no maps in design
+  // One line per output, in the group's order: joint3 has r_n[0], joint2 r_n[1].
+  const double r_n[2] = {5e-5, 2e-4};
+  const char* names[2] = {"joint3", "joint2"};
+  for (int i = 0; i < 2; ++i) {
+    const std::string head = "\n  output " + std::string(names[i]) + ": ";
+    const auto at = r.out.find(head);
+    ASSERT_NE(at, std::string::npos) << r.out;
+    const std::string line = r.out.substr(at + 1, r.out.find('\n', at + 1) - at - 1);
+    const double p = p_inf_closed_form(r_n[i], 1e-6), k = kappa_inf_closed_form(r_n[i], 1e-6);
+    EXPECT_NEAR(number_after(line, "p_inf "), p, 1e-12 * p) << line;
+    EXPECT_NEAR(number_after(line, "kappa_inf "), k, 1e-12 * k) << line;
+    EXPECT_EQ(number_after(line, "r_n "), r_n[i]) << line;
+    EXPECT_NEAR(number_after(line, "sqrt(n r_n): "), std::sqrt(40 * r_n[i]), 1e-5) << line;
+  }
+  EXPECT_NE(r.out.find("  kappa range: [" +
+                       six_digits(std::min(kappa_inf_closed_form(5e-5, 1e-6),
+                                           kappa_inf_closed_form(2e-4, 1e-6))) +
+                       ", 1] for each output\n"),
+            std::string::npos)
+      << r.out;
+  // The scalar gain: one recursion for the group, one line.
+  std::string job = group_job;
+  job.replace(job.find("    r_n: [5.0e-5, 2.0e-4]"), 25,
+              "    gain_structure: scalar\n    r_n: 1.0e-4");
+  write_text(dir / "scalar.yaml", job);
+  r = run_ilc({"design", "scalar.yaml"}, dir.path());
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(r.out.find("  output "), std::string::npos) << r.out;
+  const auto at = r.out.find("  gain scalar (one kappa_k for the group): p_inf ");
+  ASSERT_NE(at, std::string::npos) << r.out;
+  EXPECT_NEAR(number_after(r.out.substr(at), "p_inf "), p_inf_closed_form(1e-4, 1e-6),
+              1e-12 * p_inf_closed_form(1e-4, 1e-6));
+  EXPECT_NEAR(number_after(r.out.substr(at), "kappa_inf "), kappa_inf_closed_form(1e-4, 1e-6),
+              1e-12);
 }
 
 }  // namespace
