@@ -224,9 +224,10 @@ struct ExciteOptions {
   std::optional<double> sample_time;
 };
 
-/// The sample counts nearest to o.samples (one below, one above; below is 0 when there is none)
-/// over which a prbs group holds whole periods: n with n mod excitation_group_period(n) = 0.
-/// The period L h depends on n (L the longest m-sequence with L h <= n), so above is searched.
+/// The sample counts nearest to o.samples, one at or below it and one above, over which a prbs
+/// group holds whole periods: n with n mod excitation_group_period(n) = 0. The period L h depends
+/// on n (L the longest m-sequence with L h <= n), so the one above is searched (at most one
+/// period of calls, each O(31)).
 std::pair<long, long> whole_prbs_periods(ilc::ExcitationOptions o, int channels) {
   const long n = static_cast<long>(o.samples);
   const long period = static_cast<long>(ilc::excitation_group_period(o, channels));
