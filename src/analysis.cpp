@@ -6,6 +6,7 @@
 #include <numbers>
 #include <string>
 
+#include "frequency_search.hpp"
 #include "ilc/families.hpp"
 #include "ilc/lifted.hpp"
 #include "ilc/operators.hpp"
@@ -231,47 +232,13 @@ MapReport analyse_frequency(const TrialMap& map, const TransferFunction& P, int 
   r.norm = -1.0;
   std::vector<double> kappas{1.0};
   if (const auto* k = std::get_if<KalmanMap>(&map)) kappas = {k->kappa_min, k->kappa_max};
-  const double step = std::numbers::pi / (points - 1);
   for (double kappa : kappas) {
     auto f = [&](double w) { return std::abs(trial_map_response(map, P, w, kappa)); };
-    std::vector<double> v(points);
-    for (int i = 0; i < points; ++i) v[i] = f(step * i);
-    // Refine around the largest local maxima of the grid (lightly damped poles make narrow
-    // peaks between grid points): golden-section search on [w_{i-1}, w_{i+1}].
-    std::vector<int> peaks;
-    for (int i = 0; i < points; ++i) {
-      const bool left = i == 0 || v[i] >= v[i - 1];
-      const bool right = i == points - 1 || v[i] >= v[i + 1];
-      if (left && right) peaks.push_back(i);
-    }
-    std::sort(peaks.begin(), peaks.end(), [&](int a, int b) { return v[a] > v[b]; });
-    if (peaks.size() > 8) peaks.resize(8);
-    for (int i : peaks) {
-      double lo = step * std::max(0, i - 1), hi = step * std::min(points - 1, i + 1);
-      const double g = (std::sqrt(5.0) - 1.0) / 2.0;
-      double x1 = hi - g * (hi - lo), x2 = lo + g * (hi - lo), f1 = f(x1), f2 = f(x2);
-      for (int it = 0; it < 60; ++it) {
-        if (f1 > f2) {
-          hi = x2;
-          x2 = x1;
-          f2 = f1;
-          x1 = hi - g * (hi - lo);
-          f1 = f(x1);
-        } else {
-          lo = x1;
-          x1 = x2;
-          f1 = f2;
-          x2 = lo + g * (hi - lo);
-          f2 = f(x2);
-        }
-      }
-      const double best_w = f1 > f2 ? x1 : x2;
-      const double best = std::max({f1, f2, v[i]});
-      if (best > r.norm) {
-        r.norm = best;
-        r.kappa_norm = kappa;
-        r.omega_norm = best == v[i] ? step * i : best_w;
-      }
+    const detail::Supremum best = detail::frequency_supremum(f, points);
+    if (best.value > r.norm) {
+      r.norm = best.value;
+      r.kappa_norm = kappa;
+      r.omega_norm = best.omega;
     }
   }
   r.rho = r.norm;

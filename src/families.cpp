@@ -7,6 +7,7 @@
 #include <complex>
 #include <string>
 
+#include "dense_model.hpp"
 #include "filter_kernels.hpp"
 #include "ilc/lifted.hpp"
 
@@ -55,9 +56,10 @@ void apply_q(const SignalOperatorPtr& Q, Vector& x) {
 }
 
 // ---------------------------------------------------------------------------------------------
+// G as a given lifted matrix (SISO or a group's block matrix; dense_model.hpp).
 class DenseModel final : public ModelOperator {
  public:
-  explicit DenseModel(Matrix G) : G_(std::move(G)) {}
+  explicit DenseModel(Matrix G) : G_(std::move(G)) { assert(G_.rows() == G_.cols()); }
   Eigen::Index samples() const override { return G_.rows(); }
   Backend backend() const override { return Backend::dense; }
 
@@ -238,6 +240,10 @@ class PdFilter final : public SignalOperator {
 
 }  // namespace
 
+ModelOperatorPtr detail::dense_model_operator(Matrix G) {
+  return std::make_shared<DenseModel>(std::move(G));
+}
+
 // ---------------------------------------------------------------------------------------------
 void ModelOperator::apply(const Vector& x, Vector& out) const {
   assert(&x != &out);
@@ -253,7 +259,7 @@ void ModelOperator::apply_adjoint(const Vector& x, Vector& out) const {
 
 ModelOperatorPtr make_model_operator(const TransferFunction& G, Eigen::Index n, Backend backend) {
   require_samples(n);
-  if (backend == Backend::dense) return std::make_shared<DenseModel>(G.lifted(n));
+  if (backend == Backend::dense) return detail::dense_model_operator(G.lifted(n));
   return std::make_shared<StructuredModel>(G, n);
 }
 

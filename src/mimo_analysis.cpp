@@ -2,9 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <functional>
-#include <numbers>
 #include <string>
+
+#include "frequency_search.hpp"
 
 namespace ilc {
 namespace {
@@ -268,54 +268,6 @@ double largest_singular_value(const ComplexMatrix& T) {
   return svd.singularValues()(0);
 }
 
-struct Supremum {
-  double value = -1.0;
-  double omega = 0.0;
-};
-
-/// sup over [0, pi] of f: the grid, then golden-section search around the 8 largest local
-/// maxima of the grid between their neighbours (as analyse_frequency).
-Supremum supremum(const std::function<double(double)>& f, int points) {
-  const double step = std::numbers::pi / (points - 1);
-  std::vector<double> v(points);
-  for (int i = 0; i < points; ++i) v[i] = f(step * i);
-  std::vector<int> peaks;
-  for (int i = 0; i < points; ++i) {
-    const bool left = i == 0 || v[i] >= v[i - 1];
-    const bool right = i == points - 1 || v[i] >= v[i + 1];
-    if (left && right) peaks.push_back(i);
-  }
-  std::sort(peaks.begin(), peaks.end(), [&](int a, int b) { return v[a] > v[b]; });
-  if (peaks.size() > 8) peaks.resize(8);
-  Supremum best;
-  for (int i : peaks) {
-    double lo = step * std::max(0, i - 1), hi = step * std::min(points - 1, i + 1);
-    const double g = (std::sqrt(5.0) - 1.0) / 2.0;
-    double x1 = hi - g * (hi - lo), x2 = lo + g * (hi - lo), f1 = f(x1), f2 = f(x2);
-    for (int it = 0; it < 60; ++it) {
-      if (f1 > f2) {
-        hi = x2;
-        x2 = x1;
-        f2 = f1;
-        x1 = hi - g * (hi - lo);
-        f1 = f(x1);
-      } else {
-        lo = x1;
-        x1 = x2;
-        f1 = f2;
-        x2 = lo + g * (hi - lo);
-        f2 = f(x2);
-      }
-    }
-    const double value = std::max({f1, f2, v[i]});
-    if (value > best.value) {
-      best.value = value;
-      best.omega = value == v[i] ? step * i : (f1 > f2 ? x1 : x2);
-    }
-  }
-  return best;
-}
-
 void set_gains(MimoMapReport& r, const Vector& rho_at, const Vector& norm_at) {
   r.kappa_rho_per_output = rho_at;
   r.kappa_norm_per_output = norm_at;
@@ -454,13 +406,13 @@ MimoMapReport analyse_mimo_frequency(const MimoTrialMap& map, const TransferMatr
   const bool error = has_error_map(map);
   Vector rho_at = corners.front(), norm_at = corners.front();
   for (const Vector& K : corners) {
-    const Supremum rho = supremum(
+    const detail::Supremum rho = detail::frequency_supremum(
         [&](double w) { return spectral_radius(mimo_trial_map_response(map, P, w, K)); }, points);
-    const Supremum input_norm = supremum(
+    const detail::Supremum input_norm = detail::frequency_supremum(
         [&](double w) { return largest_singular_value(mimo_trial_map_response(map, P, w, K)); },
         points);
-    const Supremum norm =
-        error ? supremum(
+    const detail::Supremum norm =
+        error ? detail::frequency_supremum(
                     [&](double w) { return largest_singular_value(error_map_response(map, P, w)); },
                     points)
               : input_norm;

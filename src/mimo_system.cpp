@@ -5,6 +5,7 @@
 #include <string>
 #include <utility>
 
+#include "dense_model.hpp"
 #include "filter_kernels.hpp"
 #include "ilc/analysis.hpp"
 
@@ -96,21 +97,6 @@ std::vector<double> characteristic_polynomial(const Matrix& A) {
   }
   return a;
 }
-
-// G as the lifted block matrix.
-class DenseMimoModel final : public ModelOperator {
- public:
-  explicit DenseMimoModel(Matrix G) : G_(std::move(G)) {}
-  Eigen::Index samples() const override { return G_.rows(); }
-  Backend backend() const override { return Backend::dense; }
-
- private:
-  void do_apply(const Vector& x, Vector& out) const override { out.noalias() = G_ * x; }
-  void do_apply_adjoint(const Vector& x, Vector& out) const override {
-    out.noalias() = G_.transpose() * x;
-  }
-  Matrix G_;
-};
 
 // G as its entries' filters: one causal (adjoint: anti-causal) pass per nonzero entry.
 class StructuredMimoModel final : public ModelOperator {
@@ -284,7 +270,7 @@ ModelOperatorPtr make_model_operator(const TransferMatrix& G, Eigen::Index n, Ba
                           ", expected a square transfer matrix (one output per input)");
   }
   if (n < 2) throw InvalidArgument("samples n " + std::to_string(n) + " must be at least 2");
-  if (backend == Backend::dense) return std::make_shared<DenseMimoModel>(G.lifted(n));
+  if (backend == Backend::dense) return detail::dense_model_operator(G.lifted(n));
   return std::make_shared<StructuredMimoModel>(G, n);
 }
 
