@@ -85,3 +85,55 @@ NormOptimalIlc make_norm_optimal(const TransferMatrix& G, const NormOptimalOptio
                                  Eigen::Index n, Backend backend = Backend::automatic);
 
 }  // namespace ilc
+
+namespace ilc {
+
+// ---------------------------------------------------------------------------------------------
+// Inverse-model ILC on a square group (docs/mimo.md, "Inverse-model ILC").
+
+/// det G = N(q^-1) / D(q^-1) of a square transfer matrix, by the Leibniz sum over the
+/// permutations whose entries are all nonzero (O(m!) terms), on the common denominator
+///   D = prod over the distinct denominators a of a^(c_a),
+/// c_a the largest number of entries over a that one term of det G or of an (m-1) x (m-1) minor
+/// holds (denominators are the same when their coefficients are bit for bit equal: a group
+/// from a state space or a MIMO ARX fit shares them). D is then a multiple of every term's
+/// denominator, N and every D adj(G)_ij are polynomials. Coefficients of N below 1e-12 times the
+/// largest coefficient of its terms at either end are set to 0 (cancellation noise, e.g. a
+/// zero det(G(infinity)) from a rank-deficient feedthrough).
+/// @throws InvalidArgument when G is not square ("model is 2 x 3, expected a square transfer
+///         matrix (one output per input)").
+TransferFunction determinant(const TransferMatrix& G);
+
+/// adj(G), (adj G)_ji = (-1)^(i+j) det(G without row i and column j), every entry over the
+/// denominator D of determinant(G): G adj(G) = adj(G) G = det(G) I. A 1 x 1 G has adj = [D / D].
+/// @throws InvalidArgument when G is not square.
+TransferMatrix adjugate(const TransferMatrix& G);
+
+/// The stable inverse of a square group over trials of n samples: an InverseOperator of m n
+/// samples (stacked signals), so that InverseIlc(make_stable_inverse(G, n), gamma,
+/// channelwise(Q, m)) is u_{k+1} = Q (u_k + gamma G^+ e_k) on the group.
+///
+/// Coupled G (an off-diagonal entry nonzero): G^+ = P (I_m (x) N^+), where det G = N / D
+/// (determinant above), P = D adj(G) is a matrix of causal FIR filters and N^+ the SISO stable
+/// inverse of the polynomial N (families.hpp: its delay d as an advance, its m_N zeros outside
+/// the unit circle by non-causal stable inversion). Lifted causal filters commute, so
+/// G P = N I holds exactly on the lifted trial and, on every channel,
+///   (G G^+ e)_i(t) = e_i(t)   for t >= d + m_N
+/// (delay() = d and nonminimum_phase_zeros() = m_N of N).
+/// Decoupled G: the SISO stable inverse of each G_ii on its channel, exactly the SISO
+/// operator; delay() and nonminimum_phase_zeros() of the axis with the largest d_i + m_i, so
+/// that on every channel the identity holds for t >= delay() + nonminimum_phase_zeros().
+///
+/// Dense: the lifted block matrix L(P) blockdiag(N^+) (built in O(m^2 n^2 + m n^3)).
+/// Structured (automatic): N^+'s recursions on each channel, then P's FIR filters,
+/// O(n (deg N + m deg P)) per channel.
+/// @throws InvalidArgument when G is not square, n < 2, det G is identically 0 ("inverse: det G
+///         of the 2 x 2 model is identically 0, expected a nonsingular model"), det G (or a
+///         decoupled G_ii) has a zero on the unit circle ("inverse: det G zero 1 (|z| 1) is on
+///         the unit circle, expected zeros off |z| = 1 (no stable inverse exists)"), or
+///         d + m_N >= n ("inverse: det G delay 3 + non-minimum-phase zeros 1 must be less than
+///         the samples 4").
+InverseOperatorPtr make_stable_inverse(const TransferMatrix& G, Eigen::Index n,
+                                       Backend backend = Backend::automatic);
+
+}  // namespace ilc
