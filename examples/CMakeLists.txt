@@ -10,6 +10,7 @@ if(ILC_BUILD_TESTS)
   add_test(NAME example_01_paper_simulation COMMAND example_01_paper_simulation --quick)
   add_test(NAME example_03_design_workflow COMMAND example_03_design_workflow --quick)
   add_test(NAME example_04_families COMMAND example_04_families --quick)
+  add_test(NAME example_05_coupled_axes COMMAND example_05_coupled_axes --quick)
   if(ILC_BUILD_APP)
     # The README's worked example: the tool between trials of example 2's machine.
     add_test(NAME example_02_readme_worked_example
