@@ -201,6 +201,7 @@ TEST(MimoStableInverse, RandomCoupledGroupsInvertOnThePromisedSamples) {
   std::mt19937_64 rng(1703);
   const Eigen::Index n = 120;
   int nonminimum_phase = 0, cases = 0;
+  std::size_t degree_N = 0, degree_D = 0;
   double worst = 0.0, worst_backends = 0.0;
   for (int m : {2, 3})
     for (int order = 1; order <= 3; ++order)
@@ -210,6 +211,9 @@ TEST(MimoStableInverse, RandomCoupledGroupsInvertOnThePromisedSamples) {
         const auto inv_d = make_stable_inverse(G, n, Backend::dense);
         const int s = inv_s->delay() + inv_s->nonminimum_phase_zeros();
         ASSERT_LT(s, n / 2);
+        const TransferFunction det = determinant(G);
+        degree_N = std::max(degree_N, det.num().size() - 1);
+        degree_D = std::max(degree_D, det.den().size() - 1);
         nonminimum_phase += inv_s->nonminimum_phase_zeros() > 0;
         ++cases;
         const Vector e = random_vector(rng, m * n);
@@ -225,10 +229,42 @@ TEST(MimoStableInverse, RandomCoupledGroupsInvertOnThePromisedSamples) {
                              << " nmp " << inv_s->nonminimum_phase_zeros();
       }
   std::printf(
-      "%d groups (%d with a det zero outside the circle): G G^+ e - e on t >= d + m "
-      "%.2e, dense against structured %.2e\n",
-      cases, nonminimum_phase, worst, worst_backends);
+      "%d groups (%d with a det zero outside the circle; degrees of N, D up to %zu, %zu): "
+      "G G^+ e - e on t >= d + m %.2e, dense against structured %.2e\n",
+      cases, nonminimum_phase, degree_N, degree_D, worst, worst_backends);
   EXPECT_GE(nonminimum_phase, 2);  // the anti-causal part is exercised
+}
+
+TEST(MimoStableInverse, StateSpaceGroupWithItsSharedDenominator) {
+  // Every entry over a = det(I - A q^-1): D = a^m and N carries a^(m-1) (det G = c / a), a
+  // common factor that stays (stable poles of N^+ that P cancels). Random stable A of 4 states,
+  // 2 and 3 axes, a feedthrough on some: G G^+ e = e on the promised samples.
+  std::mt19937_64 rng(1707);
+  const Eigen::Index n = 120;
+  double worst = 0.0;
+  for (int m : {2, 3})
+    for (int rep = 0; rep < 3; ++rep) {
+      const int r = 4;
+      Matrix A = random_vector(rng, r * r).reshaped(r, r);
+      A *= 0.9 / A.eigenvalues().cwiseAbs().maxCoeff();
+      const Matrix B = random_vector(rng, r * m).reshaped(r, m);
+      const Matrix C = random_vector(rng, m * r).reshaped(m, r);
+      const Matrix D = rep == 0 ? Matrix(Matrix::Identity(m, m)) : Matrix(Matrix::Zero(m, m));
+      const TransferMatrix G = TransferMatrix::from_state_space(A, B, C, D);
+      EXPECT_EQ(determinant(G).den().size(), static_cast<std::size_t>(m * r + 1));
+      for (Backend b : {Backend::dense, Backend::structured}) {
+        const auto inv = make_stable_inverse(G, n, b);
+        const int s = inv->delay() + inv->nonminimum_phase_zeros();
+        ASSERT_LT(s, n / 2);
+        const Vector e = random_vector(rng, m * n);
+        Vector u;
+        inv->apply(e, u);
+        const double err = promised_error(lifted_by_loops(G, n) * u, e, n, m, s);
+        worst = std::max(worst, err);
+        EXPECT_LT(err, 1e-9) << "m " << m << " rep " << rep;
+      }
+    }
+  std::printf("state-space groups: G G^+ e - e on t >= d + m %.2e\n", worst);
 }
 
 TEST(MimoStableInverse, HandDerivedNonMinimumPhaseDeterminant) {
