@@ -944,7 +944,7 @@ AxisSpec parse_axis(const Reader& r, const YAML::Node& ax, std::size_t i, const 
 
 const std::vector<AlgorithmKind> group_algorithms = {
     AlgorithmKind::adaptive, AlgorithmKind::fixed_gain, AlgorithmKind::kalman,
-    AlgorithmKind::norm_optimal, AlgorithmKind::gradient};
+    AlgorithmKind::norm_optimal, AlgorithmKind::gradient, AlgorithmKind::inverse};
 const std::vector<std::string> group_model_keys = {"transfer", "A", "B", "C", "D"};
 
 /// The keys of a group learned by `kind` (besides name, axes, algorithm): the axis's keys of
@@ -1086,7 +1086,7 @@ GroupSpec parse_group(const Reader& r, const YAML::Node& g, std::size_t index, c
       r.fail(g["algorithm"], path + ".algorithm",
              "'" + std::string(to_string(a.algorithm)) +
                  "' is not available for a group, expected adaptive, fixed_gain, kalman, "
-                 "norm_optimal or gradient for a group");
+                 "norm_optimal, gradient or inverse for a group");
   }
   // Keys that belong elsewhere get a message that says where.
   for (auto it = g.begin(); it != g.end(); ++it) {
@@ -1356,7 +1356,8 @@ std::unique_ptr<ilc::LearningAlgorithm> make_group_algorithm(const Job& job,
           o.weight_filter = ilc::butterworth(a.weight_filter->order, a.weight_filter->cutoff);
         return std::make_unique<ilc::NormOptimalIlc>(ilc::make_norm_optimal(G, o, n, a.backend));
       }
-      case AlgorithmKind::gradient: {
+      case AlgorithmKind::gradient:
+      case AlgorithmKind::inverse: {
         ilc::SignalOperatorPtr Q;
         if (a.q_filter) {
           const ilc::TransferFunction H = ilc::butterworth(a.q_filter->order, a.q_filter->cutoff);
@@ -1364,6 +1365,10 @@ std::unique_ptr<ilc::LearningAlgorithm> make_group_algorithm(const Job& job,
                                      : ilc::zero_phase_filter(H, n),
                                m);
         }
+        // The group inverse G^+ = P (I x N^+) of mimo_algorithms.hpp (det G = N / D).
+        if (a.algorithm == AlgorithmKind::inverse)
+          return std::make_unique<ilc::InverseIlc>(ilc::make_stable_inverse(G, n, a.backend),
+                                                   a.gain, std::move(Q));
         ilc::GradientOptions o;
         o.rule = a.step ? ilc::StepRule::fixed : ilc::StepRule::steepest;
         o.beta = a.step.value_or(1.0);

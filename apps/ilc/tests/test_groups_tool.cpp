@@ -405,7 +405,7 @@ TEST(GroupsTool, BadInputExits2WithTheStoreUnchanged) {
             "job.yaml:13: groups[0].axes[1]: unknown axis 'j4', expected one of: j1, j2, j3"},
            {"    zeta: 30\n", "    zeta: 30\n    algorithm: pd\n",
             "job.yaml:15: groups[0].algorithm: 'pd' is not available for a group, expected "
-            "adaptive, fixed_gain, kalman, norm_optimal or gradient for a group"},
+            "adaptive, fixed_gain, kalman, norm_optimal, gradient or inverse for a group"},
            {"den: [1.0, -0.5]", "den: [1.0, -1.25]",
             "job.yaml:20: groups[0].model.transfer[0][1].den: pole 1.25 (|pole| 1.25) is on or "
             "outside the unit circle, expected a stable model (every pole inside |q| < 1)"},
@@ -548,6 +548,19 @@ INSTANTIATE_TEST_SUITE_P(
                     return std::make_shared<GradientIlc>(
                         make_model_operator(G, n), GradientOptions{StepRule::fixed, 0.5},
                         channelwise(zero_phase_filter(butterworth(2, 0.4), n), 2));
+                  }},
+        GroupCase{"inverse_q_filter",
+                  "    algorithm: inverse\n    gain: 0.5\n    q_filter: {order: 2, cutoff: 0.4}\n",
+                  transfer_model,
+                  [](const TransferMatrix& G) -> std::shared_ptr<const LearningAlgorithm> {
+                    return std::make_shared<InverseIlc>(
+                        make_stable_inverse(G, n), 0.5,
+                        channelwise(zero_phase_filter(butterworth(2, 0.4), n), 2));
+                  }},
+        GroupCase{"inverse_state_space", "    algorithm: inverse\n    gain: 0.8\n",
+                  state_space_model,
+                  [](const TransferMatrix& G) -> std::shared_ptr<const LearningAlgorithm> {
+                    return std::make_shared<InverseIlc>(make_stable_inverse(G, n), 0.8);
                   }},
         GroupCase{"gradient_steepest", "    algorithm: gradient\n", transfer_model,
                   [](const TransferMatrix& G) -> std::shared_ptr<const LearningAlgorithm> {

@@ -481,10 +481,10 @@ TEST(JobGroups, EveryErrorNamesTheFileLineKeyValueAndWhatWasExpected) {
            "job.yaml:13: groups[0].model.A[1]: row 1 has 3 entries, expected 2 (as row 0)"},
           {"    axes: [j3, j2]\n", "    axes: [j3, j2]\n    algorithm: traditional\n",
            "job.yaml:12: groups[0].algorithm: 'traditional' is not available for a group, expected "
-           "adaptive, fixed_gain, kalman, norm_optimal or gradient for a group"},
+           "adaptive, fixed_gain, kalman, norm_optimal, gradient or inverse for a group"},
           {"    axes: [j3, j2]\n", "    axes: [j3, j2]\n    algorithm: model_free\n",
            "job.yaml:12: groups[0].algorithm: 'model_free' is not available for a group, expected "
-           "adaptive, fixed_gain, kalman, norm_optimal or gradient for a group"},
+           "adaptive, fixed_gain, kalman, norm_optimal, gradient or inverse for a group"},
           {"    axes: [j3, j2]\n", "    axes: [j3, j2]\n    r_n: [1e-4, 2e-4, 3e-4]\n",
            "job.yaml:12: groups[0].r_n: got 3 values, expected one value or 2 (one per output)"},
           {"    axes: [j3, j2]\n",
