@@ -480,6 +480,9 @@ const char* state_space_model =
     "{A: [[0.5, 0.2, 0], [0, 0.7, 0.1], [0.05, 0, -0.3]], B: [[1, 0], [0, 1], [0.5, 0.5]], "
     "C: [[0.2, 0, 0.04], [0, 0.15, 0]], D: [[0, 0.02], [0, 0]]}";
 
+// The case's name in test listings (ctest's names), not a dump of its bytes.
+void PrintTo(const GroupCase& c, std::ostream* os) { *os << c.name; }
+
 class GroupAlgorithmsTool : public ::testing::TestWithParam<GroupCase> {};
 
 TEST_P(GroupAlgorithmsTool, UpdatesEqualGroupLearnerBitForBit) {
