@@ -244,13 +244,55 @@ IdentifiedGroup identify_group(ArmSimulator& sim, const MotorReference& hold,
   const Matrix u = group_excitation(id, seed_for(seed, index, kGroupInputSeed));
   const Matrix y = measured_matrix(
       run_group_trial(sim, hold, u, seed_for(seed, index, kGroupIdentificationSeed)));
+  const Matrix vu = group_excitation(id, seed_for(seed, index, kGroupValidationInputSeed));
+  const Matrix vy =
+      measured_matrix(run_group_trial(sim, hold, vu, seed_for(seed, index, kGroupValidationSeed)));
+
+  // Every candidate order on the identification trial, judged on the validation trial.
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  std::vector<std::optional<MimoArxResult>> fits;
+  std::vector<GroupOrderCandidate> orders;
+  for (int order = 1; order <= kGroupMaxOrder; ++order) {
+    GroupOrderCandidate c;
+    c.order = order;
+    c.validation_fit.fill(nan);
+    c.mean_validation_fit = nan;
+    try {
+      fits.emplace_back(
+          identify_mimo_arx(u, y, MimoArxOrders::uniform(ArxOrders{order, order, 1})));
+    } catch (const InvalidArgument& e) {
+      fits.emplace_back(std::nullopt);
+      c.reason = std::string("not identified: ") + e.what();
+      orders.push_back(c);
+      continue;
+    }
+    const TransferMatrix& G = fits.back()->model;
+    for (int i = 0; i < kAxes && c.reason.empty(); ++i) {
+      const ModelSummary s = summarize_model(G(i, i));
+      if (!s.stable) {
+        c.reason = "unstable: A_" + std::to_string(i + 1) + " has a pole of modulus " +
+                   format_value(std::abs(s.poles.front()));
+      }
+    }
+    if (c.reason.empty()) {
+      c.validation_fit = fit_percent(vy, simulate(G, vu));
+      c.mean_validation_fit =
+          (c.validation_fit[0] + c.validation_fit[1] + c.validation_fit[2]) / kAxes;
+      c.usable = std::isfinite(c.mean_validation_fit);
+      if (!c.usable) c.reason = "validation fit not finite";
+    }
+    orders.push_back(c);
+  }
+  const int chosen = choose_group_order(orders);
   IdentifiedGroup g{"",
-                    identify_mimo_arx(u, y, MimoArxOrders::uniform(ArxOrders{1, 1, 1})),
+                    *fits[static_cast<std::size_t>(chosen - 1)],
+                    chosen,
+                    std::move(orders),
                     Eigen::Matrix3d::Zero(),
                     u,
                     y,
-                    Matrix(),
-                    Matrix(),
+                    vu,
+                    vy,
                     {},
                     {},
                     {},
@@ -264,9 +306,6 @@ IdentifiedGroup identify_group(ArmSimulator& sim, const MotorReference& hold,
   }
   for (int i = 0; i < kAxes; ++i) g.peak_ratio.row(i) = peak.row(i) / peak(i, i);
 
-  g.validation_u = group_excitation(id, seed_for(seed, index, kGroupValidationInputSeed));
-  g.validation_y = measured_matrix(
-      run_group_trial(sim, hold, g.validation_u, seed_for(seed, index, kGroupValidationSeed)));
   std::vector<TransferFunction> diag;
   for (const IdentifiedModel& m : siso) diag.push_back(m.model.transfer_function());
   const TransferMatrix D = TransferMatrix::diagonal(diag);
@@ -721,6 +760,29 @@ TrialMap check_map(const std::string& algorithm, const DesignValues& design, con
                           "' unknown, expected adaptive, fixed_gain or traditional");
   }
   return k;
+}
+
+int choose_group_order(const std::vector<GroupOrderCandidate>& candidates, double tolerance) {
+  double best = -std::numeric_limits<double>::infinity();
+  std::string reasons;
+  for (const GroupOrderCandidate& c : candidates) {
+    if (c.usable) {
+      best = std::max(best, c.mean_validation_fit);
+    } else {
+      if (!reasons.empty()) reasons += "; ";
+      reasons += "order " + std::to_string(c.order) + " " + c.reason;
+    }
+  }
+  if (!std::isfinite(best)) {
+    throw InvalidArgument("3 x 3 model: no usable ARX order among " +
+                          std::to_string(candidates.size()) +
+                          " candidates, expected at least one stable fit (" + reasons + ")");
+  }
+  int chosen = std::numeric_limits<int>::max();
+  for (const GroupOrderCandidate& c : candidates) {
+    if (c.usable && c.mean_validation_fit >= best - tolerance) chosen = std::min(chosen, c.order);
+  }
+  return chosen;
 }
 
 Matrix one_step_prediction(const TransferMatrix& G, const Matrix& u, const Matrix& y) {

@@ -98,25 +98,47 @@ void write_csv(const ComparisonResult& r, const std::filesystem::path& dir) {
         << format_value(kappa_infinity(a.r_n, a.r_delta_d)) << ',' << a.noise_degrees << '\n';
     }
   }
-  // The 3 x 3 models (issue 15): one row per experiment, output and input.
+  // The 3 x 3 models (issue 15): one row per experiment, output and input; a = [a_i1 .. a_i,na]
+  // and b = [b_ij1 .. b_ij,nb] (the coefficients of q^-1 ..), space-separated.
   std::ofstream g(dir / "group_models.csv");
-  g << "experiment,output_motor,input_motor,a,b,peak_ratio,fit_percent,prediction_fit_percent,"
-       "validation_fit_mimo,validation_fit_siso,prediction_rms_mimo,prediction_rms_siso\n";
+  g << "experiment,output_motor,input_motor,order,a,b,peak_ratio,fit_percent,"
+       "prediction_fit_percent,validation_fit_mimo,validation_fit_siso,prediction_rms_mimo,"
+       "prediction_rms_siso\n";
+  auto coefficients = [](const std::vector<double>& c) {
+    std::string out;
+    for (std::size_t l = 1; l < c.size(); ++l) {
+      if (l > 1) out += ' ';
+      out += format_value(c[l]);
+    }
+    return out;
+  };
   for (const auto& x : r.groups) {
     for (int i = 0; i < 3; ++i) {
       const auto ii = static_cast<std::size_t>(i);
       const TransferMatrix& G = x.fit.model;
       for (int j = 0; j < 3; ++j) {
-        g << x.experiment << ',' << i + 1 << ',' << j + 1 << ',' << format_value(G(i, j).den()[1])
-          << ',' << format_value(G(i, j).num()[1]) << ',' << format_value(x.peak_ratio(i, j)) << ','
-          << format_value(x.fit.fit_percent[i]) << ','
+        g << x.experiment << ',' << i + 1 << ',' << j + 1 << ',' << x.order << ','
+          << coefficients(G(i, j).den()) << ',' << coefficients(G(i, j).num()) << ','
+          << format_value(x.peak_ratio(i, j)) << ',' << format_value(x.fit.fit_percent[i]) << ','
           << format_value(x.fit.prediction_fit_percent[i]) << ',' << format_value(x.mimo_fit[ii])
           << ',' << format_value(x.siso_fit[ii]) << ',' << format_value(x.mimo_prediction_rms[ii])
           << ',' << format_value(x.siso_prediction_rms[ii]) << '\n';
       }
     }
   }
-  if (!f || !p || !m || !d || !g)
+  // The order rule's table: one row per experiment and candidate order.
+  std::ofstream go(dir / "group_orders.csv");
+  go << "experiment,order,usable,reason,validation_fit_1,validation_fit_2,validation_fit_3,"
+        "mean_validation_fit,chosen\n";
+  for (const auto& x : r.groups) {
+    for (const GroupOrderCandidate& c : x.orders) {
+      go << x.experiment << ',' << c.order << ',' << (c.usable ? 1 : 0) << ",\"" << c.reason
+         << "\"," << format_value(c.validation_fit[0]) << ',' << format_value(c.validation_fit[1])
+         << ',' << format_value(c.validation_fit[2]) << ',' << format_value(c.mean_validation_fit)
+         << ',' << (c.order == x.order ? 1 : 0) << '\n';
+    }
+  }
+  if (!f || !p || !m || !d || !g || !go)
     throw std::runtime_error("cannot write the CSV files in " + dir.string());
 }
 
@@ -234,14 +256,31 @@ void write_json(const ComparisonResult& r, const ClaimsByDesign& claims,
       s << '[' << json_num(a[0]) << ", " << json_num(a[1]) << ", " << json_num(a[2]) << ']';
       return s.str();
     };
-    f << "    {\"experiment\": " << json_str(x.experiment) << ", \"rows\": [";
+    auto list = [](const std::vector<double>& c) {
+      std::ostringstream s;
+      s << '[';
+      for (std::size_t l = 1; l < c.size(); ++l) s << (l > 1 ? ", " : "") << json_num(c[l]);
+      s << ']';
+      return s.str();
+    };
+    f << "    {\"experiment\": " << json_str(x.experiment) << ", \"order\": " << x.order
+      << ", \"rows\": [";
     for (int i = 0; i < 3; ++i) {
       const TransferMatrix& G = x.fit.model;
-      f << (i ? ", " : "") << "{\"a\": " << json_num(G(i, 0).den()[1]) << ", \"b\": ["
-        << json_num(G(i, 0).num()[1]) << ", " << json_num(G(i, 1).num()[1]) << ", "
-        << json_num(G(i, 2).num()[1]) << "], \"peak_ratio\": [" << json_num(x.peak_ratio(i, 0))
-        << ", " << json_num(x.peak_ratio(i, 1)) << ", " << json_num(x.peak_ratio(i, 2))
+      f << (i ? ", " : "") << "{\"a\": " << list(G(i, 0).den()) << ", \"b\": ["
+        << list(G(i, 0).num()) << ", " << list(G(i, 1).num()) << ", " << list(G(i, 2).num())
+        << "], \"peak_ratio\": [" << json_num(x.peak_ratio(i, 0)) << ", "
+        << json_num(x.peak_ratio(i, 1)) << ", " << json_num(x.peak_ratio(i, 2))
         << "], \"fit_percent\": " << json_num(x.fit.fit_percent[i]) << "}";
+    }
+    f << "], \"orders\": [";
+    for (std::size_t o = 0; o < x.orders.size(); ++o) {
+      const GroupOrderCandidate& c = x.orders[o];
+      f << (o ? ", " : "") << "{\"order\": " << c.order
+        << ", \"usable\": " << (c.usable ? "true" : "false")
+        << ", \"reason\": " << json_str(c.reason)
+        << ", \"validation_fit\": " << three(c.validation_fit)
+        << ", \"mean_validation_fit\": " << json_num(c.mean_validation_fit) << "}";
     }
     f << "], \"validation_fit_mimo\": " << three(x.mimo_fit)
       << ", \"validation_fit_siso\": " << three(x.siso_fit)
@@ -642,20 +681,42 @@ void write_mimo(std::ofstream& f, const ComparisonResult& r) {
        "At each start pose the 3 x 3 motor-side model is identified from one trial with all "
        "three motors excited at once (ilc::excitation_group, steps with levels orthogonal "
        "between the motors, the SISO trial's amplitude, length and rest), by "
-       "ilc::identify_mimo_arx with the SISO orders (na = nb = nk = 1 on every pair): "
-       "y_i(t) = -a_i y_i(t-1) + sum_j b_ij u_j(t-1). Each row shares output i's pole, so "
-       "|G_ij| / |G_ii| = |b_ij / b_ii| at every frequency (the peak ratio below). A second "
-       "trial with another such excitation validates the fit beside diag(G_ii) of the SISO "
-       "identification (one motor at a time).\n\n";
-  f << "| experiment | output motor | a_i | b_i1 | b_i2 | b_i3 | peak \\|G_ij\\| / \\|G_ii\\| "
-       "(j = 1, 2, 3) | fit % (identification) | validation fit %: 3 x 3 / SISO | one-step "
-       "prediction rms: 3 x 3 / SISO (rad) |\n|---|---|---|---|---|---|---|---|---|---|\n";
+       "ilc::identify_mimo_arx with na = nb = order and nk = 1 on every pair: "
+       "A_i(q^-1) y_i(t) = sum_j B_ij(q^-1) u_j(t-1). A second trial with another such "
+       "excitation (the validation trial) chooses the order: every order 1 .. "
+    << kGroupMaxOrder
+    << " is identified, an unstable fit is skipped, and the smallest order whose validation fit "
+       "(the mean over the three motors of 100 (1 - |y - y_sim| / |y - mean y|), y_sim simulated "
+       "from rest) is within "
+    << fixed(kGroupOrderTolerance, 1)
+    << " %-points of the best is chosen. The ILC result plays no part in the choice.\n\n"
+       "| experiment | order | validation fit % motor 1 / 2 / 3 | mean | |\n"
+       "|---|---|---|---|---|\n";
+  for (const auto& g : r.groups) {
+    for (const GroupOrderCandidate& c : g.orders) {
+      f << "| " << g.experiment << " | " << c.order << " | ";
+      if (c.usable) {
+        f << fixed(c.validation_fit[0], 2) << " / " << fixed(c.validation_fit[1], 2) << " / "
+          << fixed(c.validation_fit[2], 2) << " | " << fixed(c.mean_validation_fit, 2) << " | "
+          << (c.order == g.order ? "**chosen**" : "") << " |\n";
+      } else {
+        f << "skipped | | " << cell(c.reason) << " |\n";
+      }
+    }
+  }
+  f << "\nThe chosen models beside diag(G_ii) of the SISO identification (one motor at a time); "
+       "row i shares A_i, so |G_ij| / |G_ii| = |B_ij / B_ii| at each frequency, and the peak "
+       "ratio compares the largest gains over frequency:\n\n";
+  f << "| experiment | output motor | order | largest pole modulus of A_i | peak \\|G_ij\\| / "
+       "\\|G_ii\\| (j = 1, 2, 3) | fit % (identification) | validation fit %: 3 x 3 / SISO | "
+       "one-step prediction rms: 3 x 3 / SISO (rad) |\n|---|---|---|---|---|---|---|---|\n";
   for (const auto& g : r.groups) {
     const TransferMatrix& G = g.fit.model;
     for (int i = 0; i < 3; ++i) {
       const auto ii = static_cast<std::size_t>(i);
-      f << "| " << g.experiment << " | " << i + 1 << " | " << fixed(G(i, 0).den()[1], 4);
-      for (int j = 0; j < 3; ++j) f << " | " << num(G(i, j).num()[1], 3);
+      const ModelSummary ms = summarize_model(G(i, i));
+      f << "| " << g.experiment << " | " << i + 1 << " | " << g.order << " | "
+        << fixed(std::abs(ms.poles.front()), 4);
       f << " | " << fixed(g.peak_ratio(i, 0), 3) << ", " << fixed(g.peak_ratio(i, 1), 3) << ", "
         << fixed(g.peak_ratio(i, 2), 3) << " | " << fixed(g.fit.fit_percent[i], 1) << " | "
         << fixed(g.mimo_fit[ii], 1) << " / " << fixed(g.siso_fit[ii], 1) << " | "
@@ -915,7 +976,9 @@ void write_markdown(const ComparisonResult& r, const ClaimsByDesign& claims,
        "per trial\n- `models.csv`: identified models and (19)\n- `designs.csv`: the Kalman "
        "variances per design, "
        "experiment and motor\n- `group_models.csv`: the 3 x 3 models, their peak ratios and "
-       "validation (issue 15)\n- `results.json`: all of the above, the setup and the claims\n"
+       "validation (issue 15)\n- `group_orders.csv`: the validation fit of every candidate "
+       "order of the 3 x 3 model and the order chosen\n- `results.json`: all of the above, the "
+       "setup and the claims\n"
        "- `plot_experiment.py`: draws the PNGs from the CSV files\n"
        "- `check_EXPERIMENT_DESIGN_ALGORITHM.yaml`, `check.sh`: the `ilc check` job files of "
        "every design and the commands that check them on the true loops\n";

@@ -1,11 +1,15 @@
 // A short experiment: learning reduces the motor-side error, and the output folder is complete.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <complex>
 #include <filesystem>
 #include <fstream>
 #include <ilc/design.hpp>
+#include <limits>
 #include <map>
+#include <numbers>
 #include <sstream>
 
 #include "ilc/robot/experiment.hpp"
@@ -169,11 +173,22 @@ void designs_share_only_identical_runs(const ComparisonResult& r) {
 // one_step_prediction), the SISO models the same way; the coupled model reproduces each motor's
 // response to an excitation it was not fitted to, and on its own trial it predicts one step
 // better than the SISO model (least squares over a set that holds it); the peak ratio equals
-// |b_ij / b_ii| (one pole per row, so the ratio is the same at every frequency).
-constexpr double kGroupValidationFit = 75.0;  // % (seed 1: 80.2 - 94.1)
+// sup |B_ij / A_i| / sup |B_ii / A_i| evaluated here from the coefficients. The order is the
+// one choose_group_order gives on the stored candidates, and the stored candidate of that order
+// is the model's validation fit.
+constexpr double kGroupValidationFit = 75.0;  // % (seed 1: 80.2 - 94.1 at order 1)
 void group_models_reproduce_the_validation_trial(const ComparisonResult& r) {
   ASSERT_EQ(r.groups.size(), 2u);
   for (const IdentifiedGroup& g : r.groups) {
+    ASSERT_EQ(g.orders.size(), static_cast<std::size_t>(kGroupMaxOrder));
+    for (int o = 1; o <= kGroupMaxOrder; ++o) {
+      const GroupOrderCandidate& c = g.orders[static_cast<std::size_t>(o - 1)];
+      EXPECT_EQ(c.order, o);
+      EXPECT_EQ(c.usable, c.reason.empty()) << "order " << o << ": " << c.reason;
+    }
+    EXPECT_EQ(g.order, choose_group_order(g.orders));
+    const GroupOrderCandidate& chosen = g.orders[static_cast<std::size_t>(g.order - 1)];
+    ASSERT_TRUE(chosen.usable);
     const TransferMatrix& G = g.fit.model;
     const Matrix& u = g.validation_u;
     const Matrix& y = g.validation_y;
@@ -182,6 +197,7 @@ void group_models_reproduce_the_validation_trial(const ComparisonResult& r) {
     ASSERT_EQ(u.rows(), r.identification.samples);
     ASSERT_EQ(y.rows(), u.rows());
     const Eigen::Index n = u.rows();
+    const int q = g.order;
     auto fit = [&](int i, const Vector& sim) {
       const Vector c = y.col(i).array() - y.col(i).mean();
       return 100.0 * (1.0 - (y.col(i) - sim).norm() / c.norm());
@@ -192,22 +208,35 @@ void group_models_reproduce_the_validation_trial(const ComparisonResult& r) {
     for (int i = 0; i < 3; ++i) {
       SCOPED_TRACE(g.experiment + " output motor " + std::to_string(i + 1));
       const auto ii = static_cast<std::size_t>(i);
-      ASSERT_EQ(G(i, 0).den().size(), 2u);
-      const double a = G(i, 0).den()[1];
-      double b[3];
+      const std::vector<double>& a = G(i, 0).den();
+      ASSERT_EQ(a.size(), static_cast<std::size_t>(q + 1));
+      EXPECT_EQ(a[0], 1.0);
+      std::vector<double> b[3];
       for (int j = 0; j < 3; ++j) {
-        ASSERT_EQ(G(i, j).den(), G(i, 0).den());
-        ASSERT_EQ(G(i, j).num().size(), 2u);
-        EXPECT_EQ(G(i, j).num()[0], 0.0);
-        b[j] = G(i, j).num()[1];
+        ASSERT_EQ(G(i, j).den(), a);
+        b[j] = G(i, j).num();
+        ASSERT_EQ(b[j].size(), static_cast<std::size_t>(q + 1));
+        EXPECT_EQ(b[j][0], 0.0);
       }
+      // sum_j B_ij(q^-1) u_j(t) of a signal u, and the regression's A_i part on a signal v.
+      auto drive = [&](const Matrix& uu, Eigen::Index t) {
+        double v = 0.0;
+        for (int j = 0; j < 3; ++j)
+          for (int l = 1; l <= q && l <= t; ++l)
+            v += b[j][static_cast<std::size_t>(l)] * uu(t - l, j);
+        return v;
+      };
+      auto past = [&](const Vector& v, Eigen::Index t) {
+        double s = 0.0;
+        for (int l = 1; l <= q && l <= t; ++l) s -= a[static_cast<std::size_t>(l)] * v(t - l);
+        return s;
+      };
       Vector sim = Vector::Zero(n), pred = y.col(i);
-      for (Eigen::Index t = 1; t < n; ++t) {
-        const double drive = b[0] * u(t - 1, 0) + b[1] * u(t - 1, 1) + b[2] * u(t - 1, 2);
-        sim(t) = -a * sim(t - 1) + drive;
-        pred(t) = -a * y(t - 1, i) + drive;
-      }
+      const Vector yc = y.col(i);
+      for (Eigen::Index t = 1; t < n; ++t) sim(t) = past(sim, t) + drive(u, t);
+      for (Eigen::Index t = q; t < n; ++t) pred(t) = past(yc, t) + drive(u, t);
       EXPECT_NEAR(g.mimo_fit[ii], fit(i, sim), 1e-9);
+      EXPECT_NEAR(chosen.validation_fit[ii], g.mimo_fit[ii], 1e-12);
       EXPECT_NEAR(g.mimo_prediction_rms[ii], rms(i, pred), 1e-9 * rms(i, pred));
       const IdentifiedModel* siso = nullptr;
       for (const IdentifiedModel& m : r.models) {
@@ -224,22 +253,69 @@ void group_models_reproduce_the_validation_trial(const ComparisonResult& r) {
       // It reproduces the simulated response to an excitation it was not fitted to.
       EXPECT_GT(g.mimo_fit[ii], kGroupValidationFit);
       // On its own trial the least-squares fit has the smallest one-step prediction error of
-      // every model of its structure, the SISO model (b_ij = 0 for j != i) among them: a check
-      // that the regression solved is that of the data stored.
+      // every model of its structure, the SISO model (first order, b_ij = 0 for j != i) among
+      // them, over the equations the regression uses (t >= order): a check that the regression
+      // solved is that of the data stored.
       const Matrix& ui = g.identification_u;
       const Matrix& yi = g.identification_y;
       ASSERT_EQ(ui.rows(), yi.rows());
+      const Vector yic = yi.col(i);
       double e_mimo = 0.0, e_siso = 0.0;
-      for (Eigen::Index t = 1; t < ui.rows(); ++t) {
-        const double drive = b[0] * ui(t - 1, 0) + b[1] * ui(t - 1, 1) + b[2] * ui(t - 1, 2);
-        e_mimo += std::pow(yi(t, i) + a * yi(t - 1, i) - drive, 2);
+      for (Eigen::Index t = q; t < ui.rows(); ++t) {
+        e_mimo += std::pow(yi(t, i) - past(yic, t) - drive(ui, t), 2);
         e_siso +=
             std::pow(yi(t, i) - siso->model.a * yi(t - 1, i) - siso->model.b * ui(t - 1, i), 2);
       }
       EXPECT_LT(e_mimo, e_siso);
+      // The peak ratio from the coefficients on the same grid.
+      auto poly = [](const std::vector<double>& c, double w) {
+        std::complex<double> v = 0.0;
+        for (std::size_t l = 0; l < c.size(); ++l)
+          v += c[l] * std::polar(1.0, -w * static_cast<double>(l));
+        return v;
+      };
+      double peak[3] = {0.0, 0.0, 0.0};
+      for (int k = 0; k < kPeakGrid; ++k) {
+        const double w = std::numbers::pi * k / (kPeakGrid - 1);
+        const std::complex<double> den = poly(a, w);
+        for (int j = 0; j < 3; ++j) peak[j] = std::max(peak[j], std::abs(poly(b[j], w) / den));
+      }
       for (int j = 0; j < 3; ++j)
-        EXPECT_NEAR(g.peak_ratio(i, j), std::abs(b[j] / b[i]), 1e-12) << "input " << j + 1;
+        EXPECT_NEAR(g.peak_ratio(i, j), peak[j] / peak[i], 1e-9 * std::max(1.0, peak[j] / peak[i]))
+            << "input " << j + 1;
     }
+  }
+}
+
+// The order rule of the 3 x 3 model on a table built here: the best usable mean validation fit
+// is 84.0 (order 4); an unusable candidate (order 5, a higher number but unstable) does not
+// count; 84.0 - 0.5 = 83.5 is reached first by order 3 (exactly at the tolerance); with a
+// tolerance of 0.1 it is order 4, with 5 %-points order 1, and with nothing usable it throws.
+TEST(Experiment, GroupOrderRule) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  auto candidate = [&](int order, double mean, bool usable) {
+    GroupOrderCandidate c;
+    c.order = order;
+    c.usable = usable;
+    c.reason = usable ? "" : "unstable: A_2 has a pole of modulus 1.01";
+    c.mean_validation_fit = usable ? mean : nan;
+    c.validation_fit = {mean, mean, mean};
+    return c;
+  };
+  std::vector<GroupOrderCandidate> table = {candidate(1, 80.0, true),  candidate(2, 82.0, true),
+                                            candidate(3, 83.5, true),  candidate(4, 84.0, true),
+                                            candidate(5, 99.0, false), candidate(6, 83.9, true)};
+  EXPECT_EQ(choose_group_order(table), 3);
+  EXPECT_EQ(choose_group_order(table, 0.1), 4);
+  EXPECT_EQ(choose_group_order(table, 5.0), 1);
+  table[2].mean_validation_fit = 83.49;
+  EXPECT_EQ(choose_group_order(table), 4);
+  std::vector<GroupOrderCandidate> none = {candidate(1, 0.0, false), candidate(2, 0.0, false)};
+  try {
+    choose_group_order(none);
+    FAIL() << "no usable order accepted";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("order 1 unstable"), std::string::npos) << e.what();
   }
 }
 

@@ -167,17 +167,40 @@ struct DesignValues {
   double group_r_delta_d(const std::string& experiment) const;
 };
 
+/// One candidate order of the 3 x 3 ARX model: na = nb = order on every output and pair, nk = 1.
+struct GroupOrderCandidate {
+  int order = 0;
+  /// Identified, stable (every A_i with all poles strictly inside the unit circle) and
+  /// simulated on the validation trial; false: skipped, `reason` says why.
+  bool usable = false;
+  std::string reason;
+  std::array<double, 3> validation_fit{};  ///< per motor, % (NaN when not usable)
+  double mean_validation_fit = 0.0;        ///< the mean over the three motors (NaN: not usable)
+};
+/// The candidate orders 1 .. kGroupMaxOrder, and the rule's tolerance in %-points.
+inline constexpr int kGroupMaxOrder = 6;
+inline constexpr double kGroupOrderTolerance = 0.5;
+
+/// The order rule of the 3 x 3 model: the smallest usable order whose mean validation fit is
+/// within `tolerance` %-points of the best usable one (the validation trial, not the ILC result,
+/// decides). @throws InvalidArgument when no candidate is usable (naming each reason).
+int choose_group_order(const std::vector<GroupOrderCandidate>& candidates,
+                       double tolerance = kGroupOrderTolerance);
+
 /// The 3 x 3 motor-side model of one experiment (issue 15, beyond the paper): one trial at the
 /// start pose with all three motors excited at once by ilc::excitation_group (steps, levels
-/// orthogonal between the motors), then ilc::identify_mimo_arx with the SISO identification's
-/// orders na = nb = nk = 1 for every output and input pair:
-///   y_i(t) = -a_i y_i(t-1) + sum_j b_ij u_j(t-1).
-/// Row i shares the pole of output i, so |G_ij(e^jw)| / |G_ii(e^jw)| = |b_ij / b_ii| at every
-/// frequency. A second trial with another excitation of all three motors validates the fit
-/// beside the SISO models diag(G_ii) (identified one motor at a time).
+/// orthogonal between the motors), then ilc::identify_mimo_arx with na = nb = order, nk = 1 for
+/// every output and input pair, the order chosen by choose_group_order among 1 .. kGroupMaxOrder
+/// on a second trial with another excitation of all three motors (the validation trial):
+///   A_i(q^-1) y_i(t) = sum_j B_ij(q^-1) u_j(t-1).
+/// Row i shares A_i, so |G_ij(e^jw)| / |G_ii(e^jw)| = |B_ij(e^jw) / B_ii(e^jw)|; with order 1
+/// that is |b_ij / b_ii| at every frequency. The validation trial also compares the fit with the
+/// SISO models diag(G_ii) (identified one motor at a time).
 struct IdentifiedGroup {
   std::string experiment;
-  MimoArxResult fit;
+  MimoArxResult fit;                        ///< at the chosen order
+  int order = 1;                            ///< the chosen na = nb
+  std::vector<GroupOrderCandidate> orders;  ///< every candidate, 1 .. kGroupMaxOrder
   /// peak_ratio(i, j) = sup_w |G_ij(e^jw)| / sup_w |G_ii(e^jw)| (a grid of kPeakGrid points on
   /// [0, pi]), the size of each coupling entry against output i's own loop.
   Eigen::Matrix3d peak_ratio = Eigen::Matrix3d::Zero();
