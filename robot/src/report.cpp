@@ -741,7 +741,10 @@ void write_mimo(std::ofstream& f, const ComparisonResult& r) {
     }
   }
   f << " Every run has the same trials, reference and encoder-noise seeds as the decentralised "
-       "runs.";
+       "runs. The 3 x 3 model has the order chosen on the validation trial, the decentralised "
+       "runs keep the SISO models' order: a lower floor of the MIMO runs may come from the "
+       "higher-order diagonal as much as from the coupling (docs/robot-experiment.md, \"Beyond "
+       "the paper\", separates the two with the coupling entries set to zero).";
   if (r.options.paper_models) {
     f << " The decentralised runs use the paper's models (19) (--paper-models); the MIMO runs "
          "use the identified 3 x 3 model, the paper having none.";
