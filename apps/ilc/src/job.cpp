@@ -943,8 +943,8 @@ AxisSpec parse_axis(const Reader& r, const YAML::Node& ax, std::size_t i, const 
 // ---- groups: coupled axes learned together (issue 15) ---------------------------------------
 
 const std::vector<AlgorithmKind> group_algorithms = {
-    AlgorithmKind::adaptive, AlgorithmKind::fixed_gain, AlgorithmKind::kalman,
-    AlgorithmKind::norm_optimal, AlgorithmKind::gradient, AlgorithmKind::inverse};
+    AlgorithmKind::adaptive,     AlgorithmKind::fixed_gain, AlgorithmKind::kalman,
+    AlgorithmKind::norm_optimal, AlgorithmKind::gradient,   AlgorithmKind::inverse};
 const std::vector<std::string> group_model_keys = {"transfer", "A", "B", "C", "D"};
 
 /// The keys of a group learned by `kind` (besides name, axes, algorithm): the axis's keys of
@@ -1059,11 +1059,25 @@ ilc::TransferMatrix parse_group_model(const Reader& r, const YAML::Node& g, cons
                  format_number(std::abs(eig[i])) +
                  ") is on or outside the unit circle, expected a stable system (every eigenvalue "
                  "of A inside |z| < 1)");
+  std::optional<ilc::TransferMatrix> G;
   try {
-    return ilc::TransferMatrix::from_state_space(A, B, C, D);
+    G.emplace(ilc::TransferMatrix::from_state_space(A, B, C, D));
   } catch (const ilc::InvalidArgument& e) {
     r.fail(model, mk, e.what());
   }
+  // As for a transfer matrix: every output driven by some input (zero rows of C and D give an
+  // output that no input moves).
+  for (int i = 0; i < G->outputs(); ++i) {
+    bool all_zero = true;
+    for (int j = 0; j < G->inputs(); ++j)
+      for (double c : (*G)(i, j).num()) all_zero = all_zero && c == 0.0;
+    if (all_zero)
+      r.fail(model, mk,
+             "output " + std::to_string(i) +
+                 " of the state space is 0 for every input (C row and D row give a zero "
+                 "transfer), expected each output driven by at least one input");
+  }
+  return std::move(*G);
 }
 
 GroupSpec parse_group(const Reader& r, const YAML::Node& g, std::size_t index, const Job& job) {

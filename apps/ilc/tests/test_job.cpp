@@ -458,6 +458,10 @@ TEST(JobGroups, EveryErrorNamesTheFileLineKeyValueAndWhatWasExpected) {
            "job.yaml:14: groups[0].model.transfer[1]: every numerator of row 1 is 0, expected "
            "each output driven by at least one input"},
           {rows,
+           "      A: [[0.5, 0], [0, 0.7]]\n      B: [[1, 0], [0, 1]]\n      C: [[1, 0], [0, 0]]\n",
+           "job.yaml:13: groups[0].model: output 1 of the state space is 0 for every input (C row "
+           "and D row give a zero transfer), expected each output driven by at least one input"},
+          {rows,
            "      A: [[0.5, 0], [0, 1.2]]\n      B: [[1, 0], [0, 1]]\n      C: [[1, 0], [0, 1]]\n",
            "job.yaml:13: groups[0].model.A: eigenvalue 1.2 (|eigenvalue| 1.2) is on or outside the "
            "unit circle, expected a stable system (every eigenvalue of A inside |z| < 1)"},
