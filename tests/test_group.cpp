@@ -102,7 +102,12 @@ TEST(GroupLearner, DecoupledGroupEqualsAxisLearnerOnEveryAxis) {
         ILC_EXPECT_NEAR_REL(seg(gs.learning.z_hat, j, n), as[J].learning.z_hat, 1e-12);
         ILC_EXPECT_NEAR_REL(seg(gs.output, j, n), as[J].output, 1e-12);
         EXPECT_NEAR(*gu.axes[J].kappa, *au.report.kappa, 1e-12);
-        EXPECT_NEAR(*gu.axes[J].p, *au.report.p, 1e-12 * *au.report.p);
+        // p and r_delta are reported by the adaptive and kalman rules only (none: fixed).
+        ASSERT_EQ(gu.axes[J].p.has_value(), au.report.p.has_value());
+        ASSERT_EQ(au.report.p.has_value(), rule != GainRule::fixed);
+        if (au.report.p) {
+          EXPECT_NEAR(*gu.axes[J].p, *au.report.p, 1e-12 * *au.report.p);
+        }
         EXPECT_NEAR(gu.axes[J].norm_2, au.report.norm_2, 1e-12 * au.report.norm_2);
         EXPECT_NEAR(gu.axes[J].norm_inf, au.report.norm_inf, 1e-12 * au.report.norm_inf);
         EXPECT_EQ(gu.clip[J].du_clipped, au.clip.du_clipped);
