@@ -1279,6 +1279,17 @@ std::unique_ptr<ilc::LearningAlgorithm> make_family(const AxisSpec& a, Eigen::In
 
 }  // namespace
 
+namespace {
+
+/// The gain rule of a Kalman-family algorithm (adaptive, fixed_gain, kalman).
+ilc::GainRule gain_rule(AlgorithmKind kind) {
+  return kind == AlgorithmKind::adaptive     ? ilc::GainRule::adaptive
+         : kind == AlgorithmKind::fixed_gain ? ilc::GainRule::fixed
+                                             : ilc::GainRule::kalman;
+}
+
+}  // namespace
+
 std::unique_ptr<ilc::LearningAlgorithm> make_algorithm(const Job& job, const AxisSpec& a) {
   const Eigen::Index n = job.samples;
   try {
@@ -1303,9 +1314,7 @@ std::unique_ptr<ilc::LearningAlgorithm> make_algorithm(const Job& job, const Axi
     if (a.weight_filter) w.H = ilc::butterworth(a.weight_filter->order, a.weight_filter->cutoff);
     w.delta_g = a.delta_g;
     ilc::KalmanOptions o;
-    o.rule = a.algorithm == AlgorithmKind::adaptive     ? ilc::GainRule::adaptive
-             : a.algorithm == AlgorithmKind::fixed_gain ? ilc::GainRule::fixed
-                                                        : ilc::GainRule::kalman;
+    o.rule = gain_rule(a.algorithm);
     o.p0 = a.p0;
     o.r_n = a.r_n;
     o.r_delta_d = a.r_delta_d;
@@ -1350,9 +1359,7 @@ std::unique_ptr<ilc::LearningAlgorithm> make_group_algorithm(const Job& job,
         w.H = {ilc::butterworth(a.weight_filter->order, a.weight_filter->cutoff)};
       w.delta_g = a.delta_g;
       ilc::MimoKalmanOptions o;
-      o.rule = a.algorithm == AlgorithmKind::adaptive     ? ilc::GainRule::adaptive
-               : a.algorithm == AlgorithmKind::fixed_gain ? ilc::GainRule::fixed
-                                                          : ilc::GainRule::kalman;
+      o.rule = gain_rule(a.algorithm);
       o.gain = group.gain_structure;
       o.p0 = a.p0;
       o.r_n = group.r_n;
