@@ -3,6 +3,8 @@
 #include <string>
 #include <utility>
 
+#include "learning_commit.hpp"
+
 namespace ilc {
 
 bool operator==(const GroupState& a, const GroupState& b) {
@@ -131,14 +133,7 @@ GroupUpdate GroupLearner::update(GroupState& state, const Vector& y_measured, co
   if (refuse) return result;
 
   // Commit: swaps and scalar copies, nothing throws.
-  state.learning.u.swap(ws.next.u);
-  state.learning.z_hat.swap(ws.next.z_hat);
-  state.learning.P.swap(ws.next.P);
-  state.learning.nominal_u.swap(ws.next.nominal_u);
-  state.learning.nominal_z.swap(ws.next.nominal_z);
-  state.learning.p_outputs.swap(ws.next.p_outputs);
-  state.learning.p = ws.next.p;
-  state.learning.iteration = ws.next.iteration;
+  detail::commit_learning(state.learning, ws.next);
   state.output.swap(ws.output);
   state.watchdog.swap(watch);
   result.committed = true;
