@@ -1,5 +1,5 @@
 // Constrained ILC (constrained.hpp): one between-trial step with the QP solved to a KKT
-// residual of 1e-9, structured backend, against n (1e3 ... 1e6; the LQ design to 1e5) and against
+// residual of 1e-9, structured backend, against n (1e3 ... 1e6) and against
 // the number of active constraints (the bound u_max = -u_min a fraction of the unconstrained peak;
 // both designs at n = 1e5). Counters: the solver's products with Q^-1 (FISTA iterations,
 // conjugate-gradient iterations of the active-set step and the power iteration for the step size),
@@ -72,7 +72,7 @@ void BM_ConstrainedVsN(benchmark::State& state) {
 }
 
 /// The paper's LQ design at 10^6 within the tool's default budget (300 products with Q^-1 there,
-/// docs/job-file.md): what the update writes when the QP is not solved to 1e-9.
+/// docs/job-file.md): whether the update's QP is solved to 1e-9 within it.
 void BM_ConstrainedLqAtTheToolsBudget(benchmark::State& state) {
   run(state, Design::lq, state.range(0), 0.7, {.max_iterations = 300});
 }
@@ -87,10 +87,9 @@ void sizes(benchmark::internal::Benchmark* b) {
 }
 
 void lq_sizes(benchmark::internal::Benchmark* b) {
-  // 10^6: the active runs are ~5e4 samples long and the active-set step does not reach the
-  // tolerance there (docs/algorithms.md, "Open"); FISTA alone would need the whole iteration
-  // limit, about an hour. BM_ConstrainedLqAtTheToolsBudget runs it within a budget.
-  for (long n : {1000L, 10000L, 100000L}) b->Arg(n);
+  // 10^6: active runs of ~5e4 samples, which the active-set step resolves only with its
+  // double-double passes (docs/algorithms.md).
+  for (long n : {1000L, 10000L, 100000L, 1000000L}) b->Arg(n);
 }
 
 void fractions(benchmark::internal::Benchmark* b) {

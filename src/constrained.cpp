@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <limits>
 
+#include "double_double.hpp"
 #include "ilc/design.hpp"
 #include "ilc/operators.hpp"
 
@@ -107,7 +108,10 @@ BoxConstrainedLq BoxConstrainedLq::from_weights(const TransferFunction& G, const
     if (!weights.H || weights.H->num().front() != 0.0) {
       qp.pre_G_ = G;
       qp.pre_zeta_ = weights.zeta;
-      if (weights.H) qp.pre_H_inv_ = TransferFunction(weights.H->den(), weights.H->num());
+      if (weights.H) {
+        qp.pre_H_inv_ = TransferFunction(weights.H->den(), weights.H->num());
+        qp.pre_H_ = *weights.H;
+      }
     }
   }
   return qp;
@@ -222,9 +226,12 @@ QpSummary BoxConstrainedLq::solve(const Vector& d, const Vector& lo_u, const Vec
   const Vector& hi = offset ? hi_v : hi_u;
 
   const double L = lipschitz_;  // the bound |W_u^-1| >= |Q^-1|: the residual's scale
-  Vector s1, s2, u0;
+  Vector s1, s2, u0, v0;
   lq_->solve_S(d, s1);
   lq_->control(s1, u0);  // the unconstrained optimum
+  // With a weight filter, u_0 = H v_0, v_0 = -zeta H^T G^T S^-1 d (control() without its outer
+  // H): the exact step 2 evaluates u(nu) from v_0.
+  if (pre_H_) v0 = -pre_zeta_ * pre_H_->filter_adjoint(pre_G_->filter_adjoint(s1));
   long it = 0;
   // The dual step 1 / L_est, L_est an estimate of |Q^-1| from below (power iteration), with a
   // margin, and at most the bound L: with W_u^-1 = H H^T the bound can be many times |Q^-1|.
@@ -260,7 +267,14 @@ QpSummary BoxConstrainedLq::solve(const Vector& d, const Vector& lo_u, const Vec
       // nu_A solves u(nu)_A = bound_A, i.e. (Q^-1)_AA nu_A = (u0 - bound)_A, by conjugate
       // gradients on the O(n) product with Q^-1.
       Vector p_nu = xi, p_q = q_xi;
-      const double residual = active_set_polish(u0, lo, hi, L, offset, floor, p_nu, p_q, it);
+      double residual;
+      if (pre_H_) {
+        Vector p_ux;
+        residual = polish_exact(v0, lo, hi, L, offset, floor, p_nu, p_ux, it);
+        p_q = u0 - p_ux;
+      } else {
+        residual = active_set_polish(u0, lo, hi, L, offset, floor, p_nu, p_q, it);
+      }
       if (residual <= tol) {
         nu.swap(p_nu);
         ux = u0 - p_q;
@@ -427,6 +441,187 @@ double BoxConstrainedLq::active_set_polish(const Vector& u0, const Vector& lo, c
   return best;
 }
 
+void BoxConstrainedLq::inner(const Vector& nu, Vector& out) const {
+  // K^-1 H^T nu = w - zeta H^T G^T S^-1 G H w, w = H^T nu (Woodbury: K = I + zeta (G H)^T G H,
+  // S = I + zeta G H H^T G^T).
+  const Vector w = pre_H_->filter_adjoint(nu);
+  Vector g, s;
+  lq_->apply_G(pre_H_->filter(w), g);
+  lq_->solve_S(g, s);
+  out = w - pre_zeta_ * pre_H_->filter_adjoint(pre_G_->filter_adjoint(s));
+}
+
+void BoxConstrainedLq::apply_H_dd(const Vector& x, Vector& hi, Vector& lo) const {
+  // H = b / a: the recursion 1/a in double (stable, and its rounding reaches the modes that b
+  // cancels only through b itself), then b summed in double-double.
+  const std::vector<double>& a = pre_H_->den();
+  const Eigen::Index n = x.size(), na = static_cast<Eigen::Index>(a.size()) - 1;
+  Vector s(n);
+  for (Eigen::Index t = 0; t < n; ++t) {
+    double v = x[t];
+    for (Eigen::Index j = 1; j <= na && j <= t; ++j) v -= a[static_cast<std::size_t>(j)] * s[t - j];
+    s[t] = v;
+  }
+  detail::fir_dd(pre_H_->num(), s, hi, lo);
+}
+
+void BoxConstrainedLq::apply_Q_inv_exact_on(const std::vector<Eigen::Index>& set, const Vector& x,
+                                            Vector& out, Vector& full, Vector& w, Vector& hi,
+                                            Vector& lo) const {
+  full.setZero();
+  for (std::size_t i = 0; i < set.size(); ++i) full[set[i]] = x[static_cast<Eigen::Index>(i)];
+  inner(full, w);
+  apply_H_dd(w, hi, lo);
+  out.resize(static_cast<Eigen::Index>(set.size()));
+  for (std::size_t i = 0; i < set.size(); ++i) out[static_cast<Eigen::Index>(i)] = hi[set[i]];
+}
+
+void BoxConstrainedLq::precondition_exact(const std::vector<Eigen::Index>& set, const Vector& x,
+                                          Vector& out) const {
+  using detail::Dd;
+  // H = b / a = b_0 B~ A^-1 with B~ the monic numerator: (H_l H_l^T)^-1 = A^T B~^-T B~^-1 A / b_0^2
+  // (lower-triangular Toeplitz matrices commute). B~^-1 has the zeros of b as poles: the two
+  // recursions run in double-double, so that the modes they amplify by l^4 keep their digits.
+  const std::vector<double>& a = pre_H_->den();
+  const std::vector<double>& b = pre_H_->num();
+  const double b0 = b.front();
+  std::vector<double> bt(b.size());
+  for (std::size_t j = 0; j < b.size(); ++j) bt[j] = b[j] / b0;
+  const auto na = static_cast<Eigen::Index>(a.size()) - 1;
+  const auto nb = static_cast<Eigen::Index>(b.size()) - 1;
+  out.resize(x.size());
+  const auto m = static_cast<Eigen::Index>(set.size());
+  std::vector<Dd> w;
+  for (Eigen::Index first = 0; first < m;) {
+    Eigen::Index last = first + 1;
+    while (last < m &&
+           set[static_cast<std::size_t>(last)] == set[static_cast<std::size_t>(last - 1)] + 1)
+      ++last;
+    const Eigen::Index l = last - first;
+    const auto r = x.segment(first, l);
+    w.assign(static_cast<std::size_t>(l), Dd{});
+    // w = B~^-1 A r, forwards.
+    for (Eigen::Index t = 0; t < l; ++t) {
+      double ar = r[t];
+      for (Eigen::Index j = 1; j <= na && j <= t; ++j)
+        ar += a[static_cast<std::size_t>(j)] * r[t - j];
+      Dd acc{ar, 0.0};
+      for (Eigen::Index j = 1; j <= nb && j <= t; ++j)
+        acc = add(acc, mul(w[static_cast<std::size_t>(t - j)], -bt[static_cast<std::size_t>(j)]));
+      w[static_cast<std::size_t>(t)] = acc;
+    }
+    // w = B~^-T w, backwards, in place (the later samples are already the new ones).
+    for (Eigen::Index t = l - 1; t >= 0; --t) {
+      Dd acc = w[static_cast<std::size_t>(t)];
+      for (Eigen::Index j = 1; j <= nb && t + j < l; ++j)
+        acc = add(acc, mul(w[static_cast<std::size_t>(t + j)], -bt[static_cast<std::size_t>(j)]));
+      w[static_cast<std::size_t>(t)] = acc;
+    }
+    // A^T w / b_0^2 (rounded once), plus zeta G_l^T G_l r.
+    const Vector gg = pre_zeta_ * pre_G_->filter_adjoint(pre_G_->filter(Vector(r)));
+    for (Eigen::Index t = 0; t < l; ++t) {
+      Dd acc = w[static_cast<std::size_t>(t)];
+      for (Eigen::Index j = 1; j <= na && t + j < l; ++j)
+        acc = add(acc, mul(w[static_cast<std::size_t>(t + j)], a[static_cast<std::size_t>(j)]));
+      out[first + t] = (acc.hi + acc.lo) / (b0 * b0) + gg[t];
+    }
+    first = last;
+  }
+}
+
+double BoxConstrainedLq::polish_exact(const Vector& v0, const Vector& lo, const Vector& hi,
+                                      double L, const Vector* offset, double floor, Vector& nu,
+                                      Vector& ux, long& iterations) const {
+  const Eigen::Index n = samples();
+  const double tol = options_.tolerance;
+  Vector w(n), c(n), u(n), full(n), uh(n), ul(n), sl(n), s;
+  // u(nu) = H (v0 - K^-1 H^T nu), its high part ux and its low part ul.
+  auto evaluate = [&] {
+    inner(nu, s);
+    apply_H_dd(v0 - s, ux, ul);
+    ++iterations;
+  };
+  evaluate();
+  Vector best_nu = nu, best_ux = ux;
+  double best = kkt_residual(ux, nu, L, lo, hi, offset, floor, w, c, u);
+  const double size = std::max(
+      offset ? (u + *offset).lpNorm<Eigen::Infinity>() : u.lpNorm<Eigen::Infinity>(), floor);
+  std::vector<Eigen::Index> set, previous;
+  for (int outer = 0; outer < 30 && iterations < options_.max_iterations; ++outer) {
+    set.clear();
+    Vector bound(n);
+    for (Eigen::Index t = 0; t < n; ++t) {
+      const double v = ux[t] + L * nu[t];
+      if (v > hi[t]) {
+        set.push_back(t);
+        bound[t] = hi[t];
+      } else if (v < lo[t]) {
+        set.push_back(t);
+        bound[t] = lo[t];
+      }
+    }
+    if (set == previous && outer > 0) break;
+    previous = set;
+    const auto m = static_cast<Eigen::Index>(set.size());
+    // nu = 0 off the active set.
+    {
+      Vector kept = Vector::Zero(n);
+      for (Eigen::Index t : set) kept[t] = nu[t];
+      if (kept != nu) {
+        nu.swap(kept);
+        evaluate();
+      }
+    }
+    Vector x(m), r(m), dx(m), rr(m), z(m), p(m), Ap(m);
+    for (Eigen::Index i = 0; i < m; ++i) x[i] = nu[set[static_cast<std::size_t>(i)]];
+    const double target = 0.1 * tol * size;
+    // Iterative refinement: the residual u(nu) - bound on A in double-double, rounded once; a
+    // correction by preconditioned CG in double to a relative 1e-3.
+    for (int refine = 0; refine < 40 && m > 0 && iterations < options_.max_iterations; ++refine) {
+      for (Eigen::Index i = 0; i < m; ++i) {
+        const Eigen::Index t = set[static_cast<std::size_t>(i)];
+        const detail::Dd e = detail::two_sum(ux[t], -bound[t]);
+        r[i] = e.hi + (e.lo + ul[t]);
+      }
+      const double r0 = r.lpNorm<Eigen::Infinity>();
+      if (r0 <= target) break;
+      dx.setZero();
+      rr = r;
+      precondition_exact(set, rr, z);
+      p = z;
+      double rz = rr.dot(z);
+      for (int k = 0; k < 200 && iterations < options_.max_iterations; ++k) {
+        apply_Q_inv_exact_on(set, p, Ap, full, s, uh, sl);
+        ++iterations;
+        const double pAp = p.dot(Ap);
+        if (!(pAp > 0.0)) break;
+        const double alpha = rz / pAp;
+        dx += alpha * p;
+        rr -= alpha * Ap;
+        if (rr.lpNorm<Eigen::Infinity>() <= 1e-3 * r0) break;
+        precondition_exact(set, rr, z);
+        const double rz_next = rr.dot(z);
+        if (!(rz_next > 0.0)) break;
+        p = z + (rz_next / rz) * p;
+        rz = rz_next;
+      }
+      x += dx;
+      for (Eigen::Index i = 0; i < m; ++i) nu[set[static_cast<std::size_t>(i)]] = x[i];
+      evaluate();
+    }
+    const double residual = kkt_residual(ux, nu, L, lo, hi, offset, floor, w, c, u);
+    if (residual < best) {
+      best = residual;
+      best_nu = nu;
+      best_ux = ux;
+    }
+    if (residual <= tol) break;
+  }
+  nu = best_nu;
+  ux = best_ux;
+  return best;
+}
+
 // ---------------------------------------------------------------------------------------------
 void NormOptimalWeights::validate() const {
   require_positive(error_weight, "error_weight");
@@ -451,6 +646,7 @@ InputConstraints validated(InputConstraints c) {
 LqWeights norm_optimal_lq_weights(const NormOptimalWeights& w) {
   LqWeights lq;
   lq.zeta = w.error_weight / (w.input_weight + w.change_weight);
+  lq.H = w.weight_filter;
   return lq;
 }
 

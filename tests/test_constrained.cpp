@@ -5,7 +5,9 @@
 #include <limits>
 #include <numbers>
 
+#include "ilc/butterworth.hpp"
 #include "ilc/constrained.hpp"
+#include "ilc/families.hpp"
 #include "testing.hpp"
 
 namespace ilc {
@@ -36,6 +38,19 @@ DenseQp norm_optimal_qp(const Matrix& G, const NormOptimalWeights& w, const Vect
   qp.Q = w.error_weight * G.transpose() * G +
          (w.input_weight + w.change_weight) * Matrix::Identity(n, n);
   qp.b = w.error_weight * G.transpose() * (e + G * ua) + w.change_weight * ua;
+  return qp;
+}
+
+/// Norm-optimal with frequency-shaped input weights: W|e - G(u - ua)|^2 + rho u^T W_u u +
+/// lambda (u - ua)^T W_u (u - ua), W_u = (H H^T)^-1, halved.
+DenseQp weighted_norm_optimal_qp(const Matrix& G, const NormOptimalWeights& w, const Matrix& H,
+                                 const Vector& e, const Vector& ua) {
+  const Eigen::Index n = G.rows();
+  const Matrix HHt = H * H.transpose();
+  const Matrix Wu = HHt.llt().solve(Matrix::Identity(n, n));
+  DenseQp qp;
+  qp.Q = w.error_weight * G.transpose() * G + (w.input_weight + w.change_weight) * Wu;
+  qp.b = w.error_weight * G.transpose() * (e + G * ua) + w.change_weight * Wu * ua;
   return qp;
 }
 
@@ -247,6 +262,54 @@ TEST(ConstrainedNormOptimal, EqualsActiveSetEnumerationAtSmallN) {
   }
 }
 
+// The weight filter on the constrained norm-optimal design: the criterion's weights on u and
+// u - u_k are rho W_u and lambda W_u, W_u^-1 = H H^T. Against the active-set enumeration of
+// the dense criterion at n <= 7, its KKT conditions at n = 50, and NormOptimalIlc (the closed
+// form) when no bound is active.
+TEST(ConstrainedNormOptimal, WithAWeightFilterMatchesEnumerationKktAndTheClosedForm) {
+  std::mt19937_64 rng(23);
+  const TransferFunction h = butterworth(2, 0.3);
+  for (int trial = 0; trial < 8; ++trial) {
+    const bool small = trial < 4;
+    const Eigen::Index n = small ? 5 + trial % 3 : 50;
+    const TransferFunction g = random_stable(rng, 1 + trial % 4, trial % 2 == 0, 0.9);
+    const Matrix G = dense(g, n), H = dense(h, n);
+    NormOptimalWeights w{.error_weight = 3.0, .input_weight = trial * 0.05, .change_weight = 0.3};
+    w.weight_filter = h;
+    const Vector ua = random_vector(rng, n, 0.3), z = random_vector(rng, n, 2.0);
+    const InputConstraints c{.u_min = -0.4, .u_max = 0.5, .du_max = 0.35};
+    for (Backend backend : kBackends) {
+      const ConstrainedNormOptimalIlc alg(g, n, w, c, backend, {.tolerance = 1e-11});
+      LearningState s = alg.initial_state();
+      const TrialReport rep = alg.step(s, z, &ua);
+      EXPECT_LE(*rep.solver_residual, 1e-11) << "trial " << trial;
+      EXPECT_GT(*rep.active_constraints, 0) << "trial " << trial;
+      DenseQp qp = weighted_norm_optimal_qp(G, w, H, -z, ua);
+      box_by_definition(c, ua, qp.lo, qp.hi);
+      EXPECT_TRUE(satisfies_kkt(qp, s.u, 1e-8)) << "trial " << trial;
+      if (small) {
+        const Vector reference = enumerate_active_sets(qp);
+        ASSERT_EQ(reference.size(), n);
+        EXPECT_LT((s.u - reference).lpNorm<Eigen::Infinity>(),
+                  1e-8 * reference.lpNorm<Eigen::Infinity>())
+            << "trial " << trial;
+      }
+      // No bound active: the closed form of NormOptimalIlc with the same weight filter.
+      const ConstrainedNormOptimalIlc free_alg(g, n, w, {.u_min = -1e6, .u_max = 1e6}, backend);
+      NormOptimalOptions o;
+      o.error_weight = w.error_weight;
+      o.input_weight = w.input_weight;
+      o.change_weight = w.change_weight;
+      o.weight_filter = h;
+      const NormOptimalIlc closed(g, o, n, backend);
+      LearningState a = free_alg.initial_state(), b = closed.initial_state();
+      free_alg.step(a, z, &ua);
+      closed.step(b, z, &ua);
+      ILC_EXPECT_NEAR_REL(a.u, b.u, 1e-10);
+    }
+  }
+}
+
 TEST(ConstrainedKalman, WithoutActiveBoundsItIsKalmanIlc) {
   const Eigen::Index n = 80;
   const TransferFunction g = paper::motor_model(1);
@@ -435,6 +498,54 @@ TEST(ConstrainedKalman, PaperDesignWithLongActiveRunsReachesTheTolerance) {
     if (u[t] == hi[t]) proj[t] = std::max(nu[t], 0.0);
     if (u[t] == lo[t]) proj[t] = std::min(nu[t], 0.0);
   }
+  const Vector grad = w.zeta * g.filter_adjoint(d + g.filter(u)) + proj;
+  const Vector stationarity = u + H.filter(H.filter_adjoint(grad));
+  EXPECT_LE(stationarity.lpNorm<Eigen::Infinity>(), 1e-8 * u.lpNorm<Eigen::Infinity>());
+}
+
+// Active runs of 3.3e4 samples, beyond what the active-set equations resolve in double (the
+// eigenvalues of (Q^-1)_AA reach ~1e-18 of its norm): they are solved with the double-double
+// passes and refinement (docs/algorithms.md), and the KKT conditions checked here with the
+// filters themselves. Before, this problem stopped at a residual of 9.3e-6 after 802 products.
+TEST(ConstrainedKalman, PaperDesignWithActiveRunsOfThirtyThousandSamplesReachesTheTolerance) {
+  const Eigen::Index n = 100000;
+  const TransferFunction g = paper::motor_model(1), H = paper::weight_filter();
+  const LqWeights w = paper::lq_weights();
+  Vector d(n);
+  for (Eigen::Index t = 0; t < n; ++t)
+    d[t] = std::sin(2.0 * std::numbers::pi * static_cast<double>(t) / static_cast<double>(n));
+  const BoxConstrainedLq qp = BoxConstrainedLq::from_weights(g, w, n, Backend::structured, {});
+  Vector u, nu;
+  qp.solve(d, Vector::Constant(n, -kInf), Vector::Constant(n, kInf), u);
+  const double bound = 0.5 * u.lpNorm<Eigen::Infinity>();
+  const Vector lo = Vector::Constant(n, -bound), hi = Vector::Constant(n, bound);
+  const QpSummary s = qp.solve(d, lo, hi, u, nullptr, &nu);
+  EXPECT_TRUE(s.converged) << "residual " << s.residual << " after " << s.iterations;
+  EXPECT_LE(s.residual, 1e-9);
+  EXPECT_LT(s.iterations, 400);
+  // Two runs (one at each bound) of about a third of the trial each.
+  EXPECT_GT(s.active, 6 * n / 10);
+  Eigen::Index longest = 0, run = 0;
+  Vector proj = Vector::Zero(n);
+  for (Eigen::Index t = 0; t < n; ++t) {
+    ASSERT_TRUE(lo[t] <= u[t] && u[t] <= hi[t]) << "sample " << t;
+    const bool at_bound = u[t] == hi[t] || u[t] == lo[t];
+    run = at_bound ? run + 1 : 0;
+    longest = std::max(longest, run);
+    // The multiplier's sign (complementarity) to the tolerance in u: |nu| moves u by <= 1.2 |nu|.
+    const double slack = 1e-9 * bound;
+    if (u[t] == hi[t]) {
+      EXPECT_GE(nu[t], -slack) << "sample " << t;
+      proj[t] = std::max(nu[t], 0.0);
+    } else if (u[t] == lo[t]) {
+      EXPECT_LE(nu[t], slack) << "sample " << t;
+      proj[t] = std::min(nu[t], 0.0);
+    } else {
+      EXPECT_LE(std::abs(nu[t]), slack) << "sample " << t;
+    }
+  }
+  EXPECT_GT(longest, 30000);
+  // Stationarity u = -W_u^-1 (zeta G^T (d + G u) + nu), W_u^-1 = H H^T, by the filters.
   const Vector grad = w.zeta * g.filter_adjoint(d + g.filter(u)) + proj;
   const Vector stationarity = u + H.filter(H.filter_adjoint(grad));
   EXPECT_LE(stationarity.lpNorm<Eigen::Infinity>(), 1e-8 * u.lpNorm<Eigen::Infinity>());

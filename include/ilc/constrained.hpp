@@ -129,12 +129,31 @@ class BoxConstrainedLq {
   /// each run of consecutive samples of length l, (H_l H_l^T)^-1 + zeta G_l^T G_l (the chunk's
   /// own Q; H = I without a weight filter). Identity when none is set.
   void precondition(const std::vector<Eigen::Index>& set, const Vector& x, Vector& out) const;
+  // Step 2 for a weight filter H (W_u^-1 = H H^T, H = b/a with b_0 != 0), with the passes
+  // that the zeros of b on the unit circle make ill-conditioned in double-double: Q^-1 =
+  // H K^-1 H^T with K^-1 = I - zeta H^T G^T S^-1 G H, u(nu) = H (v_0 - K^-1 H^T nu) with u_0 =
+  // H v_0, the outer H's numerator and the preconditioner's (H_l H_l^T)^-1 in double-double
+  // (src/double_double.hpp), the active-set equations solved by iterative refinement with
+  // their residual in double-double (docs/algorithms.md).
+  /// out = K^-1 H^T nu (double).
+  void inner(const Vector& nu, Vector& out) const;
+  /// hi + lo = H x, the numerator summed in double-double.
+  void apply_H_dd(const Vector& x, Vector& hi, Vector& lo) const;
+  /// out = (Q^-1)_AA x = (H K^-1 H^T)_AA x, rounded once.
+  void apply_Q_inv_exact_on(const std::vector<Eigen::Index>& set, const Vector& x, Vector& out,
+                            Vector& full, Vector& w, Vector& hi, Vector& lo) const;
+  /// precondition() with (H_l H_l^T)^-1 = A_l^T B_l^-T B_l^-1 A_l, the B_l recursions in
+  /// double-double.
+  void precondition_exact(const std::vector<Eigen::Index>& set, const Vector& x, Vector& out) const;
+  double polish_exact(const Vector& v0, const Vector& lo, const Vector& hi, double L,
+                      const Vector* offset, double floor, Vector& nu, Vector& ux,
+                      long& iterations) const;
   LqOperatorPtr lq_;
   SignalOperatorPtr W_u_inv_;
   double lipschitz_;
   QpOptions options_;
   // The preconditioner's filters (from_weights with filter-based weights only).
-  std::optional<TransferFunction> pre_G_, pre_H_inv_;
+  std::optional<TransferFunction> pre_G_, pre_H_inv_, pre_H_;
   double pre_zeta_ = 0.0;
 };
 
@@ -145,6 +164,9 @@ struct NormOptimalWeights {
   double error_weight = 1.0;   ///< W > 0
   double input_weight = 0.0;   ///< rho >= 0
   double change_weight = 1.0;  ///< lambda >= 0, rho + lambda > 0
+  /// Frequency-shaped input weights, as NormOptimalOptions::weight_filter: the weights on u and
+  /// u - u_k are rho W_u and lambda W_u with W_u^-1 = H H^T; W_u = I without it.
+  std::optional<TransferFunction> weight_filter = std::nullopt;
   /// @throws InvalidArgument "error_weight 0 must be a finite number > 0", "input_weight -1
   ///         must be a finite number >= 0", "input_weight + change_weight 0 must be > 0".
   void validate() const;
@@ -153,9 +175,9 @@ struct NormOptimalWeights {
 /// Constrained norm-optimal ILC: u_{k+1} minimises the criterion of NormOptimalWeights subject
 /// to InputConstraints, with u_k = u_k^applied (the input that produced e_k = -z_k) in the
 /// criterion and in the bounds. With s = rho + lambda, v = u - (lambda/s) u_k^applied it is
-/// (QP) with W_z = (W/s) I, W_u = I and d = z_k - (rho/s) G u_k^applied; without active bounds
-/// it is the closed form
-///   u_{k+1} = (W G^T G + (rho + lambda) I)^-1 [(lambda I + W G^T G) u_k + W G^T e_k].
+/// (QP) with W_z = (W/s) I, W_u (I, or (H H^T)^-1 with the weight filter) and d = z_k - (rho/s)
+/// G u_k^applied; without active bounds it is the closed form
+///   u_{k+1} = (W G^T G + (rho + lambda) W_u)^-1 [(lambda W_u + W G^T G) u_k + W G^T e_k].
 /// The report carries solver_iterations, solver_residual and active_constraints.
 class ConstrainedNormOptimalIlc final : public LearningAlgorithm {
  public:
