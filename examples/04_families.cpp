@@ -82,7 +82,9 @@ int main(int argc, char** argv) {
       {"pd", std::make_shared<PdIlc>(PdOptions{0.9, 0.3, 1}, n, Backend::automatic, Q)},
       {"model_free", std::make_shared<ModelFreeIlc>(n, ModelFreeOptions{1.0, 1.0 / g2})},
       {"norm_opt_box",
-       std::make_shared<ConstrainedNormOptimalIlc>(G, n, NormOptimalWeights{1.0, 0.0, 0.1}, box)},
+       std::make_shared<ConstrainedNormOptimalIlc>(
+           G, n, NormOptimalWeights{.error_weight = 1.0, .input_weight = 0.0, .change_weight = 0.1},
+           box)},
       {"adaptive_box",
        std::make_shared<ConstrainedKalmanIlc>(G, paper::lq_weights(), n,
                                               paper::kalman_options(GainRule::adaptive), box)},

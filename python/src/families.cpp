@@ -406,15 +406,24 @@ to the relative KKT residual of the QpOptions.)doc")
   py::class_<NormOptimalWeights>(m, "NormOptimalWeights", R"doc(
 The weights of the norm-optimal criterion for ConstrainedNormOptimalIlc:
   error_weight |e_{k+1}|^2 + input_weight |u_{k+1}|^2 + change_weight |u_{k+1} - u_k|^2.)doc")
-      .def(py::init([](double error_weight, double input_weight, double change_weight) {
-             return NormOptimalWeights{error_weight, input_weight, change_weight};
+      .def(py::init([](double error_weight, double input_weight, double change_weight,
+                       std::optional<TransferFunction> weight_filter) {
+             NormOptimalWeights w;
+             w.error_weight = error_weight;
+             w.input_weight = input_weight;
+             w.change_weight = change_weight;
+             w.weight_filter = std::move(weight_filter);
+             return w;
            }),
            py::kw_only(), py::arg("error_weight") = 1.0, py::arg("input_weight") = 0.0,
-           py::arg("change_weight") = 1.0)
+           py::arg("change_weight") = 1.0, py::arg("weight_filter") = py::none())
       .def_readwrite("error_weight", &NormOptimalWeights::error_weight, "W > 0.")
       .def_readwrite("input_weight", &NormOptimalWeights::input_weight, "rho >= 0.")
       .def_readwrite("change_weight", &NormOptimalWeights::change_weight,
                      "lambda >= 0 (rho + lambda > 0).")
+      .def_readwrite("weight_filter", &NormOptimalWeights::weight_filter,
+                     "H (a TransferFunction) or None: the weights on u and u - u_k are "
+                     "rho W_u and lambda W_u with W_u^-1 = H H^T; W_u = I without it.")
       .def("validate", &NormOptimalWeights::validate, "Raises ValueError naming the bad weight.");
 
   py::class_<ConstrainedNormOptimalIlc, LearningAlgorithm,

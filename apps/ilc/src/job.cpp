@@ -738,10 +738,6 @@ void parse_constraints(const Reader& r, const YAML::Node& ax, const std::string&
   if (a.du_max && box.du_max && *box.du_max > *a.du_max)
     r.fail(c["du_max"], ck + ".du_max",
            "value " + c["du_max"].Scalar() + clamp + "du_max " + format_number(*a.du_max) + why);
-  if (a.algorithm == AlgorithmKind::norm_optimal && a.weight_filter)
-    r.fail(c, ck,
-           "given with weight_filter, expected one of the two: the constrained norm-optimal "
-           "design has W_u = I (adaptive, fixed_gain and kalman take both)");
   if (c["max_iterations"]) {
     const long long m = r.integer(c["max_iterations"], ck + ".max_iterations");
     if (m < 1 || m > 100000000)
@@ -1243,7 +1239,12 @@ std::unique_ptr<ilc::LearningAlgorithm> make_family(const AxisSpec& a, Eigen::In
   switch (a.algorithm) {
     case AlgorithmKind::norm_optimal: {
       if (a.constraints) {
-        const ilc::NormOptimalWeights w{a.error_weight, a.input_weight, a.change_weight};
+        ilc::NormOptimalWeights w;
+        w.error_weight = a.error_weight;
+        w.input_weight = a.input_weight;
+        w.change_weight = a.change_weight;
+        if (a.weight_filter)
+          w.weight_filter = ilc::butterworth(a.weight_filter->order, a.weight_filter->cutoff);
         return std::make_unique<ilc::ConstrainedNormOptimalIlc>(
             ilc::TransferFunction(a.num, a.den), n, w, *a.constraints, a.backend, qp_options(a, n));
       }

@@ -158,10 +158,6 @@ const std::vector<Case>& cases() {
       {"ConstraintNotANumber", "init",
        job_with("    r_n: 5.0e-5", "    r_n: 5.0e-5\n    constraints: {u_max: big}"),
        "job.yaml:10: axes[0].constraints.u_max: 'big' is not a number, expected a number"},
-      {"ConstraintsWithNormOptimalWeightFilter", "init",
-       job_with("    algorithm: adaptive\n    zeta: 1000\n",
-                "    algorithm: norm_optimal\n    constraints: {u_max: 1}\n"),
-       "job.yaml:7: axes[0].constraints: given with weight_filter, expected one of the two"},
       // model_free: alpha, step > 0; every axis model_free when one is.
       {"ModelFreeAlphaZero", "init",
        "samples: 5\naxes:\n  - name: joint1\n    algorithm: model_free\n    alpha: 0\n"
