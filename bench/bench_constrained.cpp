@@ -5,7 +5,8 @@
 // conjugate-gradient iterations of the active-set step and the power iteration for the step size),
 // the residual reached, the active samples. See docs/algorithms.md.
 //
-// Problems: trial 0 (u_0 = 0) with the error z_0 = d, d five periods of a sine of amplitude 1.
+// Problems: trial 0 (u_0 = 0) with the error z_0 = d, d five periods of a sine of amplitude 1
+// (one period in BM_ConstrainedLqOnePeriod).
 //  - norm_optimal on the paper's G (motor 1) with error_weight 1, change_weight 1;
 //  - the paper's LQ design (zeta 1e3, H 2nd-order Butterworth at 0.2) in ConstrainedKalmanIlc.
 #include <benchmark/benchmark.h>
@@ -21,10 +22,11 @@ namespace {
 
 enum class Design { norm_optimal, lq };
 
-ilc::Vector disturbance(Eigen::Index n) {
+ilc::Vector disturbance(Eigen::Index n, int periods = 5) {
   ilc::Vector d(n);
   for (Eigen::Index t = 0; t < n; ++t)
-    d[t] = std::sin(10.0 * std::numbers::pi * static_cast<double>(t) / static_cast<double>(n));
+    d[t] = std::sin(2.0 * periods * std::numbers::pi * static_cast<double>(t) /
+                    static_cast<double>(n));
   return d;
 }
 
@@ -40,8 +42,8 @@ std::unique_ptr<ilc::LearningAlgorithm> make(Design design, Eigen::Index n, ilc:
 
 /// The step from trial 0 with |u| bounded by `fraction` of the unconstrained optimum's peak.
 void run(benchmark::State& state, Design design, Eigen::Index n, double fraction,
-         ilc::QpOptions options = {}) {
-  const ilc::Vector z = disturbance(n);
+         ilc::QpOptions options = {}, int periods = 5) {
+  const ilc::Vector z = disturbance(n, periods);
   const auto unconstrained = make(design, n, {});
   ilc::LearningState probe = unconstrained->initial_state();
   unconstrained->step(probe, z);
@@ -77,6 +79,12 @@ void BM_ConstrainedLqAtTheToolsBudget(benchmark::State& state) {
   run(state, Design::lq, state.range(0), 0.7, {.max_iterations = 300});
 }
 
+/// One period of the sine and the bound at half the peak: two active runs of a third of the
+/// trial each (3.3e4 samples at 1e5, 3.3e5 at 1e6), the longest runs of these benchmarks.
+void BM_ConstrainedLqOnePeriod(benchmark::State& state) {
+  run(state, Design::lq, state.range(0), 0.5, {.max_iterations = 3000}, 1);
+}
+
 template <Design design, long n>
 void BM_ConstrainedVsActive(benchmark::State& state) {
   run(state, design, n, static_cast<double>(state.range(0)) / 100.0);
@@ -105,6 +113,7 @@ BENCHMARK(BM_ConstrainedVsN<Design::lq>)
     ->Apply(lq_sizes)
     ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ConstrainedLqAtTheToolsBudget)->Arg(1000000)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ConstrainedLqOnePeriod)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ConstrainedVsActive<Design::norm_optimal, 100000>)
     ->Name("BM_ConstrainedNormOptimalVsBoundPercent")
     ->Apply(fractions)

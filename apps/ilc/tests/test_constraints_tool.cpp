@@ -78,7 +78,8 @@ TEST(ConstraintsTool, TheWrittenInputIsTheLibrarysConstrainedOptimumWithTheSolve
   ASSERT_EQ(res.status, 0) << res.err;
 
   const InputConstraints ca{-0.8, 1.2, 0.5}, cb{std::nullopt, 1.0, std::nullopt};
-  const ConstrainedNormOptimalIlc lib_a(model_a, n, {1.0, 0.01, 0.1}, ca);
+  const ConstrainedNormOptimalIlc lib_a(
+      model_a, n, {.error_weight = 1.0, .input_weight = 0.01, .change_weight = 0.1}, ca);
   LqWeights wb;
   wb.zeta = 100;
   const ConstrainedKalmanIlc lib_b(model_b, wb, n, KalmanOptions{}, cb);
@@ -182,6 +183,59 @@ TEST(ConstraintsTool, TheWrittenInputIsTheLibrarysConstrainedOptimumWithTheSolve
 // weight filter) needs more than 40 products here, so with the budget 40 the update stops early
 // and writes what the library writes with QpOptions{.max_iterations = 40}: a feasible input, with
 // the iterations and the residual above 1e-9 in history.
+// norm_optimal with weight_filter and constraints: the constrained optimum of the
+// frequency-weighted criterion (once refused), equal to the library's bit for bit over three
+// updates, inside the box, and different from the same job without the weight filter.
+TEST(ConstraintsTool, NormOptimalWithAWeightFilterIsTheLibrarysConstrainedOptimum) {
+  constexpr int m = 120;
+  ScratchDir dir;
+  const std::string job = R"(samples: 120
+axes:
+  - name: a
+    algorithm: norm_optimal
+    model: {num: [0, 0.1], den: [1, -0.9]}
+    reference: r.csv
+    change_weight: 0.1
+    weight_filter: {order: 2, cutoff: 0.3}
+    constraints: {u_min: -0.6, u_max: 0.6, du_max: 0.4}
+)";
+  write_text(dir / "job.yaml", job);
+  Eigen::VectorXd r(m);
+  for (int t = 0; t < m; ++t) r[t] = 1.5 * std::sin(2.0 * 3.141592653589793 * t / m);
+  write_text(dir / "r.csv", csv({"a"}, {r}));
+  auto res = run_ilc({"init", "job.yaml", "--store", "s.db", "--out", "u0.csv"}, dir.path());
+  ASSERT_EQ(res.status, 0) << res.err;
+  NormOptimalWeights w{.error_weight = 1.0, .input_weight = 0.0, .change_weight = 0.1};
+  w.weight_filter = butterworth(2, 0.3);
+  const InputConstraints c{-0.6, 0.6, 0.4};
+  const ConstrainedNormOptimalIlc lib(model_a, m, w, c);  // the job's model
+  const ConstrainedNormOptimalIlc plain(
+      model_a, m, {.error_weight = 1.0, .input_weight = 0.0, .change_weight = 0.1}, c);
+  LearningState s = lib.initial_state(), p = plain.initial_state();
+  auto u = read_csv(dir / "u0.csv", {"a"}, m);
+  long active = 0;
+  for (int k = 0; k < 3; ++k) {
+    SCOPED_TRACE("trial " + std::to_string(k));
+    const Eigen::VectorXd y = model_a.filter(u[0]);
+    write_text(dir / "y.csv", csv({"a"}, {y}));
+    res =
+        run_ilc({"update", "--store", "s.db", "--measured", "y.csv", "--out", "u.csv"}, dir.path());
+    ASSERT_EQ(res.status, 0) << res.err;
+    const Eigen::VectorXd z = y - r;
+    const TrialReport rep = lib.step(s, z);
+    plain.step(p, z);
+    u = read_csv(dir / "u.csv", {"a"}, m);
+    ASSERT_TRUE(bit_equal(u[0], s.u));
+    EXPECT_LE(*rep.solver_residual, 1e-9);
+    active += *rep.active_constraints;
+    EXPECT_LE(u[0].maxCoeff(), 0.6);
+    EXPECT_GE(u[0].minCoeff(), -0.6);
+    EXPECT_GT((s.u - p.u).cwiseAbs().maxCoeff(), 1e-3);  // the weight filter is used
+    p = s;
+  }
+  EXPECT_GT(active, 0);
+}
+
 TEST(ConstraintsTool, TheBudgetStopsTheSolverAndTheFeasibleInputIsWritten) {
   constexpr int m = 200;
   ScratchDir dir;
