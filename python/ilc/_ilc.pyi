@@ -312,8 +312,10 @@ class NormOptimalWeights:
     error_weight: float
     input_weight: float
     change_weight: float
+    weight_filter: TransferFunction | None
     def __init__(self, *, error_weight: float = 1.0, input_weight: float = 0.0,
-                 change_weight: float = 1.0) -> None: ...
+                 change_weight: float = 1.0,
+                 weight_filter: TransferFunction | None = None) -> None: ...
     def validate(self) -> None: ...
 
 class ConstrainedNormOptimalIlc(LearningAlgorithm):

@@ -362,6 +362,33 @@ def test_constrained_norm_optimal_without_active_bounds_is_the_closed_form(backe
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
+def test_constrained_norm_optimal_with_a_weight_filter_satisfies_kkt(backend):
+    # W_u^-1 = H H^T on the input and the change weight: the gradient of the weighted criterion,
+    # with W_u formed by numpy, vanishes off the bounds and has the multipliers' signs on them.
+    num, den = MODELS["paper19"]
+    G = lifted(num, den, N)
+    H = ilc.butterworth(2, 0.3)
+    b, a = butterworth(2, 0.3)  # the reference design, not the library's
+    Hl = lifted(b, a, N)
+    Wu = np.linalg.inv(Hl @ Hl.T)
+    W, rho, lam = 4.0, 0.05, 0.5
+    weights = ilc.NormOptimalWeights(error_weight=W, input_weight=rho, change_weight=lam,
+                                     weight_filter=H)
+    assert weights.weight_filter is not None
+    alg = ilc.ConstrainedNormOptimalIlc(ilc.TransferFunction(num, den), N, weights,
+                                        ilc.InputConstraints(u_min=-0.4, u_max=0.5), backend)
+    z = 3.0 * np.sin(np.linspace(0, 4, N))
+    s = state_with(np.zeros(N))
+    rep = alg.step(s, z)
+    u = s.u.copy()
+    lo, hi = np.full(N, -0.4), np.full(N, 0.5)
+    assert rep.active_constraints > 0 and rep.solver_residual <= 1e-9
+    grad = 2 * (-W * G.T @ (-z - G @ u) + rho * Wu @ u + lam * Wu @ u)
+    scale = np.abs(2 * (W * G.T @ G + (rho + lam) * Wu)).sum(1).max() * np.abs(u).max()
+    assert kkt_violation(grad, u, lo, hi) <= 1e-7 * scale
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
 def test_constrained_kalman_satisfies_kkt_and_equals_kalman_without_active_bounds(backend):
     num, den = MODELS["paper19"]
     tf = ilc.TransferFunction(num, den)
