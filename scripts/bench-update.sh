@@ -11,7 +11,7 @@
 # Each kind of update runs ROUNDS times (ILC_BENCH_ROUNDS, default 3; every round a new trial
 # with new data) and the minimum and the median are printed: on a shared machine the minimum
 # is the figure to compare. ILC_NO_HUGEPAGES=1 is passed through to ilc; ILC_TIMING=1 adds the
-# phases of the last CSV update.
+# phases of the last CSV and the last .npy update.
 set -euo pipefail
 n=${1:-1000000}
 axes=${2:-3}
@@ -121,6 +121,7 @@ done
 timed t_init_b.txt init job.yaml --store b.db --out u0.npy
 timed t_first_b.txt update --store b.db --measured y_npy0/measured.npy --out u.npy
 for ((k = 1; k <= rounds; k++)); do
+  [[ -n "${ILC_TIMING:-}" && $k == "$rounds" ]] && echo "--- phases of .npy update trial $k" >>log
   timed t_npy.txt update --store b.db --measured "y_npy$k/measured.npy" --out u.npy
 done
 # The same input bits give the same output bits in both formats.
@@ -148,5 +149,11 @@ echo "  export, .npy        $(summary t_export_npy.txt)   ($(mb "$(export_bytes 
 echo "  export, .mat        $(summary t_export_mat.txt)   ($(mb "$(export_bytes e_mat0)"))"
 echo "  prune --keep 1      $(summary t_prune.txt)   (store $(mb "$s_before_prune") -> $(mb "$s_pruned"))"
 echo "  u_$((rounds + 1)) from .npy and from CSV: $same"
-[[ -n "${ILC_TIMING:-}" ]] && { echo "  phases of the last CSV update (ILC_TIMING):"; awk '/^--- phases/ { on = 1; next } on && /timing/ { print } on && /in place/ { exit }' log | sed 's/^ilc: timing: /    /'; }
+phases() { awk -v m="$1" 'index($0, m) == 1 { on = 1; next } on && /timing/ { print } on && /in place/ { exit }' log | sed 's/^ilc: timing: /    /'; }
+[[ -n "${ILC_TIMING:-}" ]] && {
+  echo "  phases of the last CSV update (ILC_TIMING):"
+  phases "--- phases of CSV"
+  echo "  phases of the last .npy update (ILC_TIMING):"
+  phases "--- phases of .npy"
+}
 true

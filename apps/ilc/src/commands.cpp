@@ -652,6 +652,7 @@ class PreparedOutput {
           } catch (...) {
             error_ = std::current_exception();
           }
+          ready_ = std::chrono::steady_clock::now();
         }) {}
   ~PreparedOutput() {
     if (thread_.joinable()) thread_.join();
@@ -659,12 +660,20 @@ class PreparedOutput {
   PreparedOutput(const PreparedOutput&) = delete;
   PreparedOutput& operator=(const PreparedOutput&) = delete;
   void commit() {
+    const auto join = std::chrono::steady_clock::now();
     thread_.join();
     if (error_) std::rethrow_exception(error_);
+    waited_ = std::max(0.0, std::chrono::duration<double>(ready_ - join).count());
     file_->commit();
   }
+  /// For ILC_TIMING: from the start of the thread to the file written and fsync'ed, and how
+  /// long commit() waited for that.
+  double prepared_after() const { return std::chrono::duration<double>(ready_ - start_).count(); }
+  double waited() const { return waited_; }
 
  private:
+  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now(), ready_;
+  double waited_ = 0.0;
   std::unique_ptr<AtomicFileWriter> file_;
   std::exception_ptr error_;
   std::thread thread_;  // last: starts after the members it sets exist
@@ -811,6 +820,10 @@ int run_update(const UpdateOptions& o, std::ostream& out, std::ostream& err) {
                        std::to_string(same->iteration) + " (recorded " + same->recorded_at +
                        "), expected the data of a new trial (use --force to record them anyway)");
 
+    // The measured signals are the trial's first rows: their 24 MB (at 10^6 x 3) go to the
+    // disk while the state is loaded and the learning step runs, instead of in the commit.
+    store.record_measured(in.measured);
+    timer("store writes (measured)");
     std::vector<AxisRecord> current;
     if (last) current = store.load(last->trial, static_cast<int>(axes), false);
     timer("load state");
@@ -877,6 +890,10 @@ int run_update(const UpdateOptions& o, std::ostream& out, std::ostream& err) {
     ILC_FAULT_POINT("after-commit");
     timer("commit");
     prepared.commit();
+    if (timer.on())
+      err << "ilc: timing:   output thread: formatted, written and fsync'ed "
+          << prepared.prepared_after() << " s after its start; the commit waited "
+          << prepared.waited() << " s for it\n";
     timer("output written (beside the store) and in place");
     for (std::size_t a = 0; a < axes; ++a) outcomes[a].record = std::move(records[a]);
 

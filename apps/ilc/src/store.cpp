@@ -1,11 +1,14 @@
 #include "store.hpp"
 
+#include <dirent.h>
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 #include <xxhash.h>
 
 #include <algorithm>
 #include <bit>
+#include <cassert>
 #include <cerrno>
 #include <chrono>
 #include <cstdio>
@@ -356,6 +359,11 @@ Store::Store(const std::filesystem::path& path, Access access,
   check_identity();
   configure(db_, access == Access::read_only);
   if (version_ < schema_version && access == Access::read_write) migrate(before_migration_commit);
+  struct stat st {};
+  if (access == Access::read_write && ::stat(path_.c_str(), &st) == 0) {
+    device_ = static_cast<std::uint64_t>(st.st_dev);
+    inode_ = static_cast<std::uint64_t>(st.st_ino);
+  }
   const Head head = read_head();
   samples_ = static_cast<Eigen::Index>(head.samples);
   axes_ = static_cast<int>(head.axes);
@@ -581,11 +589,42 @@ std::string Store::job_source() {
 
 std::vector<Eigen::VectorXd> Store::references() { return references_; }
 
-void Store::begin() { db_.exec("BEGIN IMMEDIATE"); }
-void Store::commit() { db_.exec("COMMIT"); }
+void Store::begin() {
+  db_.exec("BEGIN IMMEDIATE");
+  measured_trial_ = 0;
+}
+void Store::commit() {
+  measured_trial_ = 0;
+  db_.exec("COMMIT");
+}
 void Store::rollback_transaction() {
+  measured_trial_ = 0;
   if (!sqlite3_get_autocommit(db_.handle()))
     sqlite3_exec(db_.handle(), "ROLLBACK", nullptr, nullptr, nullptr);
+}
+
+void Store::start_writeback() const {
+  if (inode_ == 0) return;
+  // SQLite's own descriptor of the store, found by device and inode among the process's open
+  // descriptors: opening and closing another descriptor of the file would drop the POSIX locks
+  // that SQLite holds on it. Nothing happens when none is found (a hint only).
+  DIR* dir = ::opendir("/proc/self/fd");
+  if (!dir) return;
+  const int own = ::dirfd(dir);
+  while (const dirent* e = ::readdir(dir)) {
+    char* end = nullptr;
+    const long fd = std::strtol(e->d_name, &end, 10);
+    if (end == e->d_name || *end != '\0' || fd == own) continue;
+    struct stat st {};
+    if (::fstat(static_cast<int>(fd), &st) == 0 && S_ISREG(st.st_mode) &&
+        static_cast<std::uint64_t>(st.st_dev) == device_ &&
+        static_cast<std::uint64_t>(st.st_ino) == inode_) {
+      // offset 0, nbytes 0: the whole file; pages under writeback already are left alone.
+      ::sync_file_range(static_cast<int>(fd), 0, 0, SYNC_FILE_RANGE_WRITE);
+      break;
+    }
+  }
+  ::closedir(dir);
 }
 
 std::vector<TrialInfo> Store::verified_trials() {
@@ -721,7 +760,8 @@ Eigen::VectorXd Store::signal(const TrialInfo& t, int axis, const char* kind,
   return v;
 }
 
-void Store::put_signal(std::int64_t trial, int axis, const char* kind, const Eigen::VectorXd& v) {
+std::uint64_t Store::put_signal(std::int64_t trial, int axis, const char* kind,
+                                const Eigen::VectorXd& v) {
   auto st =
       db_.prepare("INSERT INTO signals(trial, axis, kind, data, checksum) VALUES (?, ?, ?, ?, ?)");
   st.bind(1, trial).bind(2, static_cast<std::int64_t>(axis)).bind(3, std::string_view(kind));
@@ -734,8 +774,36 @@ void Store::put_signal(std::int64_t trial, int axis, const char* kind, const Eig
     data = swapped.data();
   }
   st.bind_blob(4, data, bytes);
-  st.bind(5, stored(d.with_bytes(data, bytes)));
+  const std::uint64_t sum = d.with_bytes(data, bytes);
+  st.bind(5, stored(sum));
   st.run();
+  // A large signal's pages (spilled to the file beyond the 4 MB page cache) start to go to
+  // the disk now instead of in the commit's fsync.
+  if (bytes >= (std::size_t{1} << 20)) start_writeback();
+  return sum;
+}
+
+std::int64_t Store::next_trial() {
+  auto st = db_.prepare("SELECT coalesce(max(trial), 0) + 1 FROM trials");
+  st.step();
+  return st.integer(0);
+}
+
+void Store::record_measured(const std::vector<Eigen::VectorXd>& measured) {
+  if (static_cast<int>(measured.size()) != axes_)
+    throw Failure(path_ + ": cannot record the measured signals of " +
+                  std::to_string(measured.size()) + " axes, the store has " +
+                  std::to_string(axes_) + "; nothing recorded");
+  for (std::size_t i = 0; i < measured.size(); ++i)
+    if (measured[i].size() != samples_)
+      throw Failure(path_ + ": axis " + escape_for_message(axis_names_[i]) + ": measured has " +
+                    std::to_string(measured[i].size()) + " samples, expected " +
+                    std::to_string(samples_) + "; nothing recorded");
+  const std::int64_t trial = next_trial();
+  measured_sums_.clear();
+  for (std::size_t i = 0; i < measured.size(); ++i)
+    measured_sums_.push_back(put_signal(trial, static_cast<int>(i), "measured", measured[i]));
+  measured_trial_ = trial;
 }
 
 // One row of trial_axes with its checksum.
@@ -958,11 +1026,13 @@ std::int64_t Store::record(long iteration, std::uint64_t measured_hash, bool for
   t.measured_hash = measured_hash;
   t.recorded_at = now_utc();
   // The rowid is chosen here, so that the row's checksum can cover it.
-  {
-    auto st = db_.prepare("SELECT coalesce(max(trial), 0) + 1 FROM trials");
-    st.step();
-    t.trial = st.integer(0);
-  }
+  t.trial = next_trial();
+  // Measured signals written ahead by record_measured() belong to this very record.
+  const bool measured_written = measured_trial_ != 0;
+  if (measured_written && measured_trial_ != t.trial)
+    throw Failure(path_ + ": the measured signals were written for trial record " +
+                  std::to_string(measured_trial_) + ", the trial is record " +
+                  std::to_string(t.trial) + "; nothing recorded");
   // An applied input kept by reference names an earlier trial whose output is stored.
   for (std::size_t i = 0; i < axes.size(); ++i) {
     const std::int64_t from = axes[i].applied_from;
@@ -1041,7 +1111,17 @@ std::int64_t Store::record(long iteration, std::uint64_t measured_hash, bool for
     st.bind(19, row.solver_residual);
     bind_count(20, r.report.active_constraints);
     st.run();
-    put_signal(t.trial, axis, "measured", r.measured);
+    if (!measured_written) {
+      put_signal(t.trial, axis, "measured", r.measured);
+    } else {
+      assert(std::endian::native == std::endian::big ||
+             Digest("signals")
+                     .integer(t.trial)
+                     .integer(axis)
+                     .text("measured")
+                     .with_bytes(r.measured.data(), static_cast<std::size_t>(r.measured.size()) *
+                                                        8) == measured_sums_[i]);
+    }
     if (r.applied_from == 0) put_signal(t.trial, axis, "applied", r.applied);
     put_signal(t.trial, axis, "u", r.next.u);
     put_signal(t.trial, axis, "z_hat", r.next.z_hat);

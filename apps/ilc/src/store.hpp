@@ -137,6 +137,13 @@ class Store {
   /// input stored by reference is read from the trial it refers to. Throws InputError for a
   /// pruned trial.
   std::vector<AxisRecord> load(std::int64_t trial, int axes, bool signals);
+  /// Writes the measured signals y_k (one per axis, in job order) of the trial that the next
+  /// record() of this transaction appends, inside begin() / commit(). Called before the
+  /// learning step, their bytes go to the disk while it runs, so that the commit's fsync has
+  /// less to wait for. record() then writes every other row and signal of the trial but not
+  /// these again: the `measured` of its records must be these signals (checked in debug
+  /// builds). Throws Failure (nothing written) for a signal that is not of n samples.
+  void record_measured(const std::vector<Eigen::VectorXd>& measured);
   /// Appends trial `iteration` with one record per axis; returns its sequence number. Throws
   /// Failure (nothing recorded) when a value cannot be stored exactly (NaN, a signal of the
   /// wrong length).
@@ -174,6 +181,12 @@ class Store {
   int version_ = schema_version;
   std::vector<std::string> axis_names_;
   std::vector<Eigen::VectorXd> references_;
+  /// The trial record whose measured signals record_measured() wrote in the open transaction
+  /// (0: none), and their checksums (for record()'s debug check).
+  std::int64_t measured_trial_ = 0;
+  std::vector<std::uint64_t> measured_sums_;
+  /// Device and inode of the store file, to find SQLite's descriptor of it (start_writeback).
+  std::uint64_t device_ = 0, inode_ = 0;
 
   [[noreturn]] void damaged(const std::string& what) const;
   void check_identity();
@@ -190,7 +203,15 @@ class Store {
   std::string where(const TrialInfo& t, int axis) const;
   Eigen::VectorXd signal(const TrialInfo& t, int axis, const char* kind, std::size_t expected_bytes,
                          bool zero_allowed);
-  void put_signal(std::int64_t trial, int axis, const char* kind, const Eigen::VectorXd& v);
+  /// Writes one signal row; returns its checksum.
+  std::uint64_t put_signal(std::int64_t trial, int axis, const char* kind,
+                           const Eigen::VectorXd& v);
+  /// The record number the next record() appends (max + 1, under the transaction's lock).
+  std::int64_t next_trial();
+  /// Starts the writeback of the store file's dirty pages (sync_file_range, a hint): the pages
+  /// that SQLite spilled during the transaction go to the disk while the update goes on, and
+  /// the commit's fsync finds less to write. Errors surface in that fsync.
+  void start_writeback() const;
 };
 
 }  // namespace ilc::app
