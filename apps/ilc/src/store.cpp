@@ -358,6 +358,14 @@ Store::Store(const std::filesystem::path& path, Access access,
           access == Access::read_only ? Database::Mode::read_only : Database::Mode::read_write) {
   check_identity();
   configure(db_, access == Access::read_only);
+  // A store that is changed commits by truncating its rollback journal to zero length instead
+  // of deleting it. With synchronous=FULL SQLite fsyncs the truncated journal before COMMIT
+  // returns (DELETE mode does not sync the directory after the unlink, so a power loss could
+  // bring a deleted journal back and roll a committed trial back after its output was in
+  // place); and no journal file is created, fsync'ed into the directory and unlinked every
+  // update. An empty journal is not hot: readers and the hot-journal recovery ignore it. (Not
+  // for create(): its temporary file is renamed, and its journal would be left behind.)
+  if (access == Access::read_write) db_.exec("PRAGMA journal_mode=TRUNCATE");
   if (version_ < schema_version && access == Access::read_write) migrate(before_migration_commit);
   struct stat st {};
   if (access == Access::read_write && ::stat(path_.c_str(), &st) == 0) {

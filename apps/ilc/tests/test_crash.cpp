@@ -157,6 +157,60 @@ TEST(Crash, KilledAtEachWindowOfAnUpdateRecoversByRepeatingIt) {
   for (int a = 0; a < 3; ++a) EXPECT_TRUE(bit_equal(u[a], reference[a])) << names[a];
 }
 
+// The store commits by truncating its rollback journal (journal_mode=TRUNCATE). An update
+// killed while its transaction has written pages into the store file (at 2 x 8 x 500 000 bytes
+// a trial overflows SQLite's 4 MB page cache, which spills into the file: what a crash in the
+// middle of the commit's page writes leaves) is rolled back by the next command from the hot
+// journal: the store file is the one before the update byte for byte, and the update repeated
+// records the trial once with the uninterrupted result.
+TEST(Crash, AnUpdateKilledWithItsPagesInTheStoreFileIsRolledBack) {
+  static constexpr int big = 500000;
+  const std::string job =
+      "samples: 500000\naxes:\n  - name: a\n    algorithm: traditional\n"
+      "    l_filter: {gain: 0.5, shift: 1}\n";
+  auto y = [](int k) {
+    Eigen::VectorXd v(big);
+    for (int t = 0; t < big; ++t) v[t] = std::sin(0.001 * t + k) + 0.25 * k;
+    return std::vector<Eigen::VectorXd>{v};
+  };
+  ScratchDir plain, killed;
+  const std::vector<std::string> update = {"update", "--store", "s.db", "--measured",
+                                           "y.csv",  "--out",   "u.csv"};
+  for (const fs::path& dir : {plain.path(), killed.path()}) {
+    write_text(dir / "job.yaml", job);
+    ASSERT_EQ(run_ilc({"init", "job.yaml", "--store", "s.db", "--out", "u.csv"}, dir).status, 0);
+    write_text(dir / "y.csv", csv({"a"}, y(0)));
+    auto r = run_ilc(update, dir);
+    ASSERT_EQ(r.status, 0) << r.err;
+    // Committed by truncation: the journal stays, empty (DELETE mode would remove it).
+    ASSERT_TRUE(fs::exists(dir / "s.db-journal"));
+    EXPECT_EQ(fs::file_size(dir / "s.db-journal"), 0u);
+    write_text(dir / "y.csv", csv({"a"}, y(1)));
+  }
+  ASSERT_EQ(run_ilc(update, plain.path()).status, 0);
+
+  const fs::path dir = killed.path();
+  const std::string store_before = read_text(dir / "s.db"), u_before = read_text(dir / "u.csv");
+  auto r = run_ilc(update, dir, {"ILC_FAULT=before-commit"}, ilc_with_faults);
+  ASSERT_EQ(r.signal, SIGKILL) << r.err;
+  ASSERT_GT(fs::file_size(dir / "s.db-journal"), 0u) << "the kill must leave a hot journal";
+  ASSERT_NE(read_text(dir / "s.db"), store_before) << "the trial's pages must be in the file";
+  EXPECT_EQ(read_text(dir / "u.csv"), u_before);
+  // A reader rolls the journal back: the store as it was, its journal empty or gone.
+  r = run_ilc({"history", "--store", "s.db"}, dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_TRUE(read_text(dir / "s.db") == store_before) << "the rollback must restore the file";
+  EXPECT_TRUE(!fs::exists(dir / "s.db-journal") || fs::file_size(dir / "s.db-journal") == 0);
+  EXPECT_EQ(count_trials(dir), 1u);
+  // The update repeated: recorded once, the uninterrupted output.
+  r = run_ilc(update, dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(r.err.find("recorded already"), std::string::npos) << r.err;
+  EXPECT_EQ(count_trials(dir), 2u);
+  EXPECT_TRUE(read_text(dir / "u.csv") == read_text(plain.path() / "u.csv"));
+  EXPECT_EQ(fs::file_size(dir / "s.db-journal"), 0u);
+}
+
 // The crash points exist only in the test build: the Release ilc ignores ILC_FAULT.
 TEST(Crash, ReleaseToolHasNoFaultPoints) {
   ScratchDir dir;
