@@ -835,25 +835,43 @@ int run_update(const UpdateOptions& o, std::ostream& out, std::ostream& err) {
     // One axis after the other, with one workspace for all: at n = 10^6 a step is ~25 ms of
     // arithmetic, while the ~90 MB of a fresh workspace (and its page faults) per parallel
     // axis cost as much and would double the peak memory.
+    // Each axis's signals go into the transaction as soon as it is learned, so that their
+    // bytes reach the disk while the next axes learn; those of the axis (or group) learned last
+    // are written by record() while the output is formatted. The usual case: the machine
+    // applied what ilc wrote after the last trial, and the store keeps a reference to that
+    // output instead of a second copy (schema 3).
+    std::size_t learned_last = 0;
+    for (std::size_t a = 0; a < axes; ++a)
+      if (const auto g = job.group_of(a); !g || a == first_axis(job.groups[*g])) learned_last = a;
+    auto write_ahead = [&](std::size_t b, bool now) {
+      AxisRecord& r = outcomes[b].record;
+      if (last && (!o.applied || bitwise_equal(r.applied, current[b].output)))
+        r.applied_from = last->trial;
+      if (now) store.record_signals(b, r);
+    };
     ilc::AxisWorkspace workspace;
     for (std::size_t a = 0; a < axes; ++a) {
       if (const auto g = job.group_of(a)) {  // a group is learned when its first axis is met
-        if (a == first_axis(job.groups[*g]))
+        if (a == first_axis(job.groups[*g])) {
           learn_group(job, job.groups[*g], last ? &current : nullptr, in.measured,
                       o.applied ? &in.applied : nullptr, opened.references, measured_name,
                       timer.on(), last && !o.applied, outcomes);
+          for (const int b : job.groups[*g].axes)
+            write_ahead(static_cast<std::size_t>(b), a != learned_last);
+        }
         continue;
       }
       outcomes[a] =
           learn_axis(job, job.axes[a], last ? &current[a] : nullptr, std::move(in.measured[a]),
                      o.applied ? &in.applied[a] : nullptr, opened.references[a], measured_name,
                      timer.on(), last && !o.applied, workspace, watch[a]);
+      write_ahead(a, a != learned_last);
     }
     // The workspace (about 56 MB at n = 10^6) is given back before the store writes and the
     // output: their memory reuses it instead of adding to the peak.
     workspace = ilc::AxisWorkspace{};
     for (const auto& oc : outcomes) err << oc.timing;
-    timer("learning step (all axes)");
+    timer("learning step and its signals' store writes (all axes)");
 
     std::string refused;
     for (const auto& oc : outcomes)
@@ -871,12 +889,6 @@ int run_update(const UpdateOptions& o, std::ostream& out, std::ostream& err) {
                       ": the store is damaged: the axes are at different trials");
       records.push_back(std::move(oc.record));
     }
-    // The usual case: the machine applied what ilc wrote after the last trial. The store keeps
-    // a reference to that output instead of a second copy (schema 3).
-    if (last)
-      for (std::size_t a = 0; a < axes; ++a)
-        if (!o.applied || bitwise_equal(records[a].applied, current[a].output))
-          records[a].applied_from = last->trial;
     // u_{k+1} is formatted, written and fsync'ed into its (unnamed) temporary file on a
     // thread of its own while the store writes and commits the trial; it replaces the output
     // only after the commit, so the crash guarantee's order (store, then output) stays.

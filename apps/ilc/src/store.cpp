@@ -599,16 +599,23 @@ std::vector<Eigen::VectorXd> Store::references() { return references_; }
 
 void Store::begin() {
   db_.exec("BEGIN IMMEDIATE");
-  measured_trial_ = 0;
+  forget_written();
 }
 void Store::commit() {
-  measured_trial_ = 0;
+  forget_written();
   db_.exec("COMMIT");
 }
 void Store::rollback_transaction() {
-  measured_trial_ = 0;
+  forget_written();
   if (!sqlite3_get_autocommit(db_.handle()))
     sqlite3_exec(db_.handle(), "ROLLBACK", nullptr, nullptr, nullptr);
+}
+
+void Store::forget_written() {
+  measured_trial_ = 0;
+  measured_sums_.clear();
+  signals_written_.clear();
+  applied_written_.clear();
 }
 
 void Store::start_writeback() const {
@@ -980,52 +987,96 @@ std::vector<AxisRecord> Store::load(std::int64_t trial, int axes, bool signals) 
   return out;
 }
 
+void Store::put_axis_signals(std::int64_t trial, int axis, const AxisRecord& r) {
+  if (r.applied_from == 0) put_signal(trial, axis, "applied", r.applied);
+  put_signal(trial, axis, "u", r.next.u);
+  put_signal(trial, axis, "z_hat", r.next.z_hat);
+  if (r.next.P.size() > 0) {
+    Eigen::VectorXd flat = Eigen::Map<const Eigen::VectorXd>(r.next.P.data(), r.next.P.size());
+    put_signal(trial, axis, "P", flat);
+  }
+  if (r.clipped) put_signal(trial, axis, "output", r.output);
+  if (r.next.nominal_u.size() != 0) {
+    put_signal(trial, axis, "nominal_u", r.next.nominal_u);
+    put_signal(trial, axis, "nominal_z", r.next.nominal_z);
+  }
+}
+
+void Store::record_signals(std::size_t axis, const AxisRecord& r) {
+  if (measured_trial_ == 0)
+    throw Failure(path_ +
+                  ": the signals of an axis are written ahead only after the measured "
+                  "signals (record_measured); nothing recorded");
+  if (axis >= static_cast<std::size_t>(axes_))
+    throw Failure(path_ + ": cannot record the signals of axis " + std::to_string(axis) +
+                  ", the store has " + std::to_string(axes_) + "; nothing recorded");
+  check_record(axis, r);
+  if (r.applied_from != 0 && (r.applied_from < 0 || r.applied_from >= measured_trial_))
+    throw Failure(path_ + ": axis " + escape_for_message(axis_names_[axis]) +
+                  ": the applied input refers to trial record " + std::to_string(r.applied_from) +
+                  ", expected an earlier trial; nothing recorded");
+  signals_written_.resize(static_cast<std::size_t>(axes_), false);
+  applied_written_.resize(static_cast<std::size_t>(axes_), 0);
+  put_axis_signals(measured_trial_, static_cast<int>(axis), r);
+  signals_written_[axis] = true;
+  applied_written_[axis] = r.applied_from;
+}
+
+// Everything is checked before the first row is written: SQLite would store NaN as NULL and a
+// wrong length would be read back as damage.
+void Store::check_record(std::size_t i, const AxisRecord& r) const {
+  auto refuse = [&](const std::string& what) {
+    throw Failure(path_ + ": axis " + escape_for_message(axis_names_[i]) + ": " + what +
+                  "; nothing recorded");
+  };
+  for (const auto& [name, v] :
+       {std::pair<const char*, std::optional<double>>{"kappa", r.report.kappa},
+        {"p", r.report.p},
+        {"r_delta", r.report.r_delta},
+        {"|z|_inf", r.report.norm_inf},
+        {"|z|_2", r.report.norm_2},
+        {"the next p", r.next.p},
+        {"the solver residual", r.report.solver_residual}})
+    if (v && std::isnan(*v)) refuse(std::string(name) + " is NaN, expected a number");
+  // The applied input is not needed (and may be left empty) when it is kept by reference.
+  for (const auto& [name, v] :
+       {std::pair<const char*, const Eigen::VectorXd*>{"measured", &r.measured},
+        {"applied", r.applied_from == 0 ? &r.applied : nullptr},
+        {"u", &r.next.u},
+        {"output", &r.output}})
+    if (v && v->size() != samples_)
+      refuse(std::string(name) + " has " + std::to_string(v->size()) + " samples, expected " +
+             std::to_string(samples_));
+  if (r.next.z_hat.size() != 0 && r.next.z_hat.size() != samples_)
+    refuse("z_hat has " + std::to_string(r.next.z_hat.size()) + " samples, expected 0 or " +
+           std::to_string(samples_));
+  const bool waits = r.next.nominal_u.size() != 0 || r.next.nominal_z.size() != 0;
+  if (waits && (r.next.nominal_u.size() != samples_ || r.next.nominal_z.size() != samples_))
+    refuse("the waiting state has nominal_u of " + std::to_string(r.next.nominal_u.size()) +
+           " and nominal_z of " + std::to_string(r.next.nominal_z.size()) +
+           " samples, expected both of " + std::to_string(samples_));
+  if (r.next.P.size() != 0 && (r.next.P.rows() != samples_ || r.next.P.cols() != samples_))
+    refuse("P is " + std::to_string(r.next.P.rows()) + "x" + std::to_string(r.next.P.cols()) +
+           ", expected " + std::to_string(samples_) + "x" + std::to_string(samples_));
+  // A group's per-output gain (MimoKalmanIlc) has no column here yet: refused, not dropped.
+  if (r.next.p_outputs.size() != 0)
+    refuse("the state has p_outputs of " + std::to_string(r.next.p_outputs.size()) +
+           " entries, expected none (the store does not hold a per-output gain yet)");
+}
+
 std::int64_t Store::record(long iteration, std::uint64_t measured_hash, bool forced,
                            const std::vector<AxisRecord>& axes) {
   if (static_cast<int>(axes.size()) != axes_)
     throw Failure(path_ + ": cannot record " + std::to_string(axes.size()) +
                   " axes, the store has " + std::to_string(axes_) + "; nothing recorded");
-  // Everything is checked before the first row is written: SQLite would store NaN as NULL and
-  // a wrong length would be read back as damage.
   for (std::size_t i = 0; i < axes.size(); ++i) {
-    const AxisRecord& r = axes[i];
-    auto refuse = [&](const std::string& what) {
-      throw Failure(path_ + ": axis " + escape_for_message(axis_names_[i]) + ": " + what +
-                    "; nothing recorded");
-    };
-    for (const auto& [name, v] :
-         {std::pair<const char*, std::optional<double>>{"kappa", r.report.kappa},
-          {"p", r.report.p},
-          {"r_delta", r.report.r_delta},
-          {"|z|_inf", r.report.norm_inf},
-          {"|z|_2", r.report.norm_2},
-          {"the next p", r.next.p},
-          {"the solver residual", r.report.solver_residual}})
-      if (v && std::isnan(*v)) refuse(std::string(name) + " is NaN, expected a number");
-    // The applied input is not needed (and may be left empty) when it is kept by reference.
-    for (const auto& [name, v] :
-         {std::pair<const char*, const Eigen::VectorXd*>{"measured", &r.measured},
-          {"applied", r.applied_from == 0 ? &r.applied : nullptr},
-          {"u", &r.next.u},
-          {"output", &r.output}})
-      if (v && v->size() != samples_)
-        refuse(std::string(name) + " has " + std::to_string(v->size()) + " samples, expected " +
-               std::to_string(samples_));
-    if (r.next.z_hat.size() != 0 && r.next.z_hat.size() != samples_)
-      refuse("z_hat has " + std::to_string(r.next.z_hat.size()) + " samples, expected 0 or " +
-             std::to_string(samples_));
-    const bool waits = r.next.nominal_u.size() != 0 || r.next.nominal_z.size() != 0;
-    if (waits && (r.next.nominal_u.size() != samples_ || r.next.nominal_z.size() != samples_))
-      refuse("the waiting state has nominal_u of " + std::to_string(r.next.nominal_u.size()) +
-             " and nominal_z of " + std::to_string(r.next.nominal_z.size()) +
-             " samples, expected both of " + std::to_string(samples_));
-    if (r.next.P.size() != 0 && (r.next.P.rows() != samples_ || r.next.P.cols() != samples_))
-      refuse("P is " + std::to_string(r.next.P.rows()) + "x" + std::to_string(r.next.P.cols()) +
-             ", expected " + std::to_string(samples_) + "x" + std::to_string(samples_));
-    // A group's per-output gain (MimoKalmanIlc) has no column here yet: refused, not dropped.
-    if (r.next.p_outputs.size() != 0)
-      refuse("the state has p_outputs of " + std::to_string(r.next.p_outputs.size()) +
-             " entries, expected none (the store does not hold a per-output gain yet)");
+    check_record(i, axes[i]);
+    // Signals written ahead by record_signals() hold the applied input as this record does.
+    if (written_ahead(i) && applied_written_[i] != axes[i].applied_from)
+      throw Failure(path_ + ": axis " + escape_for_message(axis_names_[i]) +
+                    ": the signals were written with the applied input " +
+                    (applied_written_[i] ? "by reference" : "stored") + ", the record has it " +
+                    (axes[i].applied_from ? "by reference" : "stored") + "; nothing recorded");
   }
   Head head = read_head();
   TrialInfo t;
@@ -1130,18 +1181,7 @@ std::int64_t Store::record(long iteration, std::uint64_t measured_hash, bool for
                      .with_bytes(r.measured.data(), static_cast<std::size_t>(r.measured.size()) *
                                                         8) == measured_sums_[i]);
     }
-    if (r.applied_from == 0) put_signal(t.trial, axis, "applied", r.applied);
-    put_signal(t.trial, axis, "u", r.next.u);
-    put_signal(t.trial, axis, "z_hat", r.next.z_hat);
-    if (r.next.P.size() > 0) {
-      Eigen::VectorXd flat = Eigen::Map<const Eigen::VectorXd>(r.next.P.data(), r.next.P.size());
-      put_signal(t.trial, axis, "P", flat);
-    }
-    if (r.clipped) put_signal(t.trial, axis, "output", r.output);
-    if (row.next_waits) {
-      put_signal(t.trial, axis, "nominal_u", r.next.nominal_u);
-      put_signal(t.trial, axis, "nominal_z", r.next.nominal_z);
-    }
+    if (!written_ahead(i)) put_axis_signals(t.trial, axis, r);
   }
   return t.trial;
 }

@@ -144,6 +144,14 @@ class Store {
   /// these again: the `measured` of its records must be these signals (checked in debug
   /// builds). Throws Failure (nothing written) for a signal that is not of n samples.
   void record_measured(const std::vector<Eigen::VectorXd>& measured);
+  /// Writes the signals of one axis (all but the measured one: the applied input unless it is
+  /// kept by reference, u, z_hat, P, the clipped output, a waiting state's nominal_u and
+  /// nominal_z) of the trial that the next record() appends, after record_measured() and as
+  /// soon as that axis is learned: their bytes go to the disk while the next axes learn.
+  /// record() then writes the axis's row but not these signals again; its record must hold the
+  /// same signals and the same applied_from (checked). Throws Failure (nothing written) as
+  /// record() does for a value that cannot be stored.
+  void record_signals(std::size_t axis, const AxisRecord& r);
   /// Appends trial `iteration` with one record per axis; returns its sequence number. Throws
   /// Failure (nothing recorded) when a value cannot be stored exactly (NaN, a signal of the
   /// wrong length).
@@ -185,6 +193,9 @@ class Store {
   /// (0: none), and their checksums (for record()'s debug check).
   std::int64_t measured_trial_ = 0;
   std::vector<std::uint64_t> measured_sums_;
+  /// Per axis: its signals were written by record_signals(), with this applied_from.
+  std::vector<bool> signals_written_;
+  std::vector<std::int64_t> applied_written_;
   /// Device and inode of the store file, to find SQLite's descriptor of it (start_writeback).
   std::uint64_t device_ = 0, inode_ = 0;
 
@@ -206,6 +217,14 @@ class Store {
   /// Writes one signal row; returns its checksum.
   std::uint64_t put_signal(std::int64_t trial, int axis, const char* kind,
                            const Eigen::VectorXd& v);
+  void forget_written();
+  bool written_ahead(std::size_t axis) const {
+    return axis < signals_written_.size() && signals_written_[axis];
+  }
+  /// Throws Failure "...; nothing recorded" when record `r` of axis i cannot be stored exactly.
+  void check_record(std::size_t i, const AxisRecord& r) const;
+  /// Every signal of an axis's record but the measured one.
+  void put_axis_signals(std::int64_t trial, int axis, const AxisRecord& r);
   /// The record number the next record() appends (max + 1, under the transaction's lock).
   std::int64_t next_trial();
   /// Starts the writeback of the store file's dirty pages (sync_file_range, a hint): the pages

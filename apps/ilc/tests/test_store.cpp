@@ -633,5 +633,88 @@ TEST(StoreReadOnly, ReadOnlyOpenNeverWrites) {
   EXPECT_TRUE(bytes_of(dir / "s.db") == before) << "the store must be unchanged";
 }
 
+// ---- Signals written ahead of the trial's rows ---------------------------------------------
+
+// update writes the measured signals before the learning step (record_measured) and each axis's
+// signals after its step (record_signals), then the rows (record). The same trial recorded in
+// one record() call into a copy of the store is the reference: every signal and value read back
+// is the same bit for bit, for an axis written ahead and for one left to record(), with the
+// applied input stored and by reference, a Kalman z_hat and a clipped output.
+TEST(StoreWriteAhead, SignalsWrittenAheadReadBackAsRecordWritesThem) {
+  ShmDir dir;
+  make_store(dir, 2);
+  fs::copy_file(dir / "s.db", dir / "ref.db");
+  std::vector<std::vector<app::AxisRecord>> loaded;
+  for (const bool ahead : {false, true}) {
+    app::Store store(dir / (ahead ? "s.db" : "ref.db"));
+    const auto last = store.last_active_trial();
+    ASSERT_TRUE(last);
+    auto recs = store.load(last->trial, store.axes(), true);
+    std::vector<Eigen::VectorXd> measured;
+    for (std::size_t a = 0; a < recs.size(); ++a) {
+      recs[a].measured *= 0.5;
+      measured.push_back(recs[a].measured);
+      recs[a].applied_from = a == 1 ? last->trial : 0;  // joint2's applied input by reference
+    }
+    store.begin();
+    if (ahead) {
+      store.record_measured(measured);
+      store.record_signals(0, recs[0]);  // joint1 and joint3 written ahead, joint2 by record()
+      store.record_signals(2, recs[2]);
+    }
+    const auto trial = store.record(last->iteration + 1, app::hash_signals(measured), true, recs);
+    store.commit();
+    loaded.push_back(store.load(trial, store.axes(), true));
+  }
+  ASSERT_EQ(loaded[0].size(), 3u);
+  ASSERT_TRUE(loaded[0][2].clipped) << "joint3 must have a clipped output to store";
+  ASSERT_GT(loaded[0][1].next.z_hat.size(), 0);
+  for (std::size_t a = 0; a < 3; ++a) {
+    const app::AxisRecord &x = loaded[0][a], &y = loaded[1][a];
+    EXPECT_TRUE(bit_equal(x.measured, y.measured)) << a;
+    EXPECT_TRUE(bit_equal(x.applied, y.applied)) << a;
+    EXPECT_TRUE(bit_equal(x.next.u, y.next.u)) << a;
+    EXPECT_TRUE(bit_equal(x.next.z_hat, y.next.z_hat)) << a;
+    EXPECT_TRUE(bit_equal(x.output, y.output)) << a;
+    EXPECT_EQ(x.applied_from, y.applied_from) << a;
+    EXPECT_EQ(x.clipped, y.clipped) << a;
+    EXPECT_EQ(x.report.norm_2, y.report.norm_2) << a;
+  }
+}
+
+// A record whose applied input disagrees with the signals written ahead (stored there, by
+// reference here) would be read back as damage: refused before any row is written.
+TEST(StoreWriteAhead, ARecordThatDisagreesWithTheSignalsWrittenAheadIsRefused) {
+  ShmDir dir;
+  make_store(dir, 2);
+  const std::string before = bytes_of(dir / "s.db");
+  {
+    app::Store store(dir / "s.db");
+    const auto last = store.last_active_trial();
+    auto recs = store.load(last->trial, store.axes(), true);
+    std::vector<Eigen::VectorXd> measured;
+    for (auto& r : recs) {
+      r.measured *= 0.5;
+      r.applied_from = 0;
+      measured.push_back(r.measured);
+    }
+    store.begin();
+    store.record_measured(measured);
+    store.record_signals(1, recs[1]);
+    recs[1].applied_from = last->trial;
+    try {
+      store.record(last->iteration + 1, app::hash_signals(measured), true, recs);
+      ADD_FAILURE() << "record() must refuse";
+    } catch (const app::Failure& e) {
+      EXPECT_EQ(std::string(e.what()),
+                (dir / "s.db").string() +
+                    ": axis joint2: the signals were written with the applied input stored, the "
+                    "record has it by reference; nothing recorded");
+    }
+    store.rollback_transaction();
+  }
+  EXPECT_TRUE(bytes_of(dir / "s.db") == before) << "the store must be unchanged";
+}
+
 }  // namespace
 }  // namespace ilc::test
