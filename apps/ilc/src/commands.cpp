@@ -652,6 +652,7 @@ class PreparedOutput {
           } catch (...) {
             error_ = std::current_exception();
           }
+          ready_ = std::chrono::steady_clock::now();
         }) {}
   ~PreparedOutput() {
     if (thread_.joinable()) thread_.join();
@@ -659,12 +660,20 @@ class PreparedOutput {
   PreparedOutput(const PreparedOutput&) = delete;
   PreparedOutput& operator=(const PreparedOutput&) = delete;
   void commit() {
+    const auto join = std::chrono::steady_clock::now();
     thread_.join();
     if (error_) std::rethrow_exception(error_);
+    waited_ = std::max(0.0, std::chrono::duration<double>(ready_ - join).count());
     file_->commit();
   }
+  /// For ILC_TIMING: from the start of the thread to the file written and fsync'ed, and how
+  /// long commit() waited for that.
+  double prepared_after() const { return std::chrono::duration<double>(ready_ - start_).count(); }
+  double waited() const { return waited_; }
 
  private:
+  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now(), ready_;
+  double waited_ = 0.0;
   std::unique_ptr<AtomicFileWriter> file_;
   std::exception_ptr error_;
   std::thread thread_;  // last: starts after the members it sets exist
@@ -811,6 +820,10 @@ int run_update(const UpdateOptions& o, std::ostream& out, std::ostream& err) {
                        std::to_string(same->iteration) + " (recorded " + same->recorded_at +
                        "), expected the data of a new trial (use --force to record them anyway)");
 
+    // The measured signals are the trial's first rows: their 24 MB (at 10^6 x 3) go to the
+    // disk while the state is loaded and the learning step runs, instead of in the commit.
+    store.record_measured(in.measured);
+    timer("store writes (measured)");
     std::vector<AxisRecord> current;
     if (last) current = store.load(last->trial, static_cast<int>(axes), false);
     timer("load state");
@@ -822,25 +835,43 @@ int run_update(const UpdateOptions& o, std::ostream& out, std::ostream& err) {
     // One axis after the other, with one workspace for all: at n = 10^6 a step is ~25 ms of
     // arithmetic, while the ~90 MB of a fresh workspace (and its page faults) per parallel
     // axis cost as much and would double the peak memory.
+    // Each axis's signals go into the transaction as soon as it is learned, so that their
+    // bytes reach the disk while the next axes learn; those of the axis (or group) learned last
+    // are written by record() while the output is formatted. The usual case: the machine
+    // applied what ilc wrote after the last trial, and the store keeps a reference to that
+    // output instead of a second copy (schema 3).
+    std::size_t learned_last = 0;
+    for (std::size_t a = 0; a < axes; ++a)
+      if (const auto g = job.group_of(a); !g || a == first_axis(job.groups[*g])) learned_last = a;
+    auto write_ahead = [&](std::size_t b, bool now) {
+      AxisRecord& r = outcomes[b].record;
+      if (last && (!o.applied || bitwise_equal(r.applied, current[b].output)))
+        r.applied_from = last->trial;
+      if (now) store.record_signals(b, r);
+    };
     ilc::AxisWorkspace workspace;
     for (std::size_t a = 0; a < axes; ++a) {
       if (const auto g = job.group_of(a)) {  // a group is learned when its first axis is met
-        if (a == first_axis(job.groups[*g]))
+        if (a == first_axis(job.groups[*g])) {
           learn_group(job, job.groups[*g], last ? &current : nullptr, in.measured,
                       o.applied ? &in.applied : nullptr, opened.references, measured_name,
                       timer.on(), last && !o.applied, outcomes);
+          for (const int b : job.groups[*g].axes)
+            write_ahead(static_cast<std::size_t>(b), a != learned_last);
+        }
         continue;
       }
       outcomes[a] =
           learn_axis(job, job.axes[a], last ? &current[a] : nullptr, std::move(in.measured[a]),
                      o.applied ? &in.applied[a] : nullptr, opened.references[a], measured_name,
                      timer.on(), last && !o.applied, workspace, watch[a]);
+      write_ahead(a, a != learned_last);
     }
     // The workspace (about 56 MB at n = 10^6) is given back before the store writes and the
     // output: their memory reuses it instead of adding to the peak.
     workspace = ilc::AxisWorkspace{};
     for (const auto& oc : outcomes) err << oc.timing;
-    timer("learning step (all axes)");
+    timer("learning step and its signals' store writes (all axes)");
 
     std::string refused;
     for (const auto& oc : outcomes)
@@ -858,12 +889,6 @@ int run_update(const UpdateOptions& o, std::ostream& out, std::ostream& err) {
                       ": the store is damaged: the axes are at different trials");
       records.push_back(std::move(oc.record));
     }
-    // The usual case: the machine applied what ilc wrote after the last trial. The store keeps
-    // a reference to that output instead of a second copy (schema 3).
-    if (last)
-      for (std::size_t a = 0; a < axes; ++a)
-        if (!o.applied || bitwise_equal(records[a].applied, current[a].output))
-          records[a].applied_from = last->trial;
     // u_{k+1} is formatted, written and fsync'ed into its (unnamed) temporary file on a
     // thread of its own while the store writes and commits the trial; it replaces the output
     // only after the commit, so the crash guarantee's order (store, then output) stays.
@@ -877,6 +902,10 @@ int run_update(const UpdateOptions& o, std::ostream& out, std::ostream& err) {
     ILC_FAULT_POINT("after-commit");
     timer("commit");
     prepared.commit();
+    if (timer.on())
+      err << "ilc: timing:   output thread: formatted, written and fsync'ed "
+          << prepared.prepared_after() << " s after its start; the commit waited "
+          << prepared.waited() << " s for it\n";
     timer("output written (beside the store) and in place");
     for (std::size_t a = 0; a < axes; ++a) outcomes[a].record = std::move(records[a]);
 

@@ -1,11 +1,14 @@
 #include "store.hpp"
 
+#include <dirent.h>
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 #include <xxhash.h>
 
 #include <algorithm>
 #include <bit>
+#include <cassert>
 #include <cerrno>
 #include <chrono>
 #include <cstdio>
@@ -355,7 +358,20 @@ Store::Store(const std::filesystem::path& path, Access access,
           access == Access::read_only ? Database::Mode::read_only : Database::Mode::read_write) {
   check_identity();
   configure(db_, access == Access::read_only);
+  // A store that is changed commits by truncating its rollback journal to zero length instead
+  // of deleting it. With synchronous=FULL SQLite fsyncs the truncated journal before COMMIT
+  // returns (DELETE mode does not sync the directory after the unlink, so a power loss could
+  // bring a deleted journal back and roll a committed trial back after its output was in
+  // place); and no journal file is created, fsync'ed into the directory and unlinked every
+  // update. An empty journal is not hot: readers and the hot-journal recovery ignore it. (Not
+  // for create(): its temporary file is renamed, and its journal would be left behind.)
+  if (access == Access::read_write) db_.exec("PRAGMA journal_mode=TRUNCATE");
   if (version_ < schema_version && access == Access::read_write) migrate(before_migration_commit);
+  struct stat st {};
+  if (access == Access::read_write && ::stat(path_.c_str(), &st) == 0) {
+    device_ = static_cast<std::uint64_t>(st.st_dev);
+    inode_ = static_cast<std::uint64_t>(st.st_ino);
+  }
   const Head head = read_head();
   samples_ = static_cast<Eigen::Index>(head.samples);
   axes_ = static_cast<int>(head.axes);
@@ -581,11 +597,49 @@ std::string Store::job_source() {
 
 std::vector<Eigen::VectorXd> Store::references() { return references_; }
 
-void Store::begin() { db_.exec("BEGIN IMMEDIATE"); }
-void Store::commit() { db_.exec("COMMIT"); }
+void Store::begin() {
+  db_.exec("BEGIN IMMEDIATE");
+  forget_written();
+}
+void Store::commit() {
+  forget_written();
+  db_.exec("COMMIT");
+}
 void Store::rollback_transaction() {
+  forget_written();
   if (!sqlite3_get_autocommit(db_.handle()))
     sqlite3_exec(db_.handle(), "ROLLBACK", nullptr, nullptr, nullptr);
+}
+
+void Store::forget_written() {
+  measured_trial_ = 0;
+  measured_sums_.clear();
+  signals_written_.clear();
+  applied_written_.clear();
+}
+
+void Store::start_writeback() const {
+  if (inode_ == 0) return;
+  // SQLite's own descriptor of the store, found by device and inode among the process's open
+  // descriptors: opening and closing another descriptor of the file would drop the POSIX locks
+  // that SQLite holds on it. Nothing happens when none is found (a hint only).
+  DIR* dir = ::opendir("/proc/self/fd");
+  if (!dir) return;
+  const int own = ::dirfd(dir);
+  while (const dirent* e = ::readdir(dir)) {
+    char* end = nullptr;
+    const long fd = std::strtol(e->d_name, &end, 10);
+    if (end == e->d_name || *end != '\0' || fd == own) continue;
+    struct stat st {};
+    if (::fstat(static_cast<int>(fd), &st) == 0 && S_ISREG(st.st_mode) &&
+        static_cast<std::uint64_t>(st.st_dev) == device_ &&
+        static_cast<std::uint64_t>(st.st_ino) == inode_) {
+      // offset 0, nbytes 0: the whole file; pages under writeback already are left alone.
+      ::sync_file_range(static_cast<int>(fd), 0, 0, SYNC_FILE_RANGE_WRITE);
+      break;
+    }
+  }
+  ::closedir(dir);
 }
 
 std::vector<TrialInfo> Store::verified_trials() {
@@ -721,7 +775,8 @@ Eigen::VectorXd Store::signal(const TrialInfo& t, int axis, const char* kind,
   return v;
 }
 
-void Store::put_signal(std::int64_t trial, int axis, const char* kind, const Eigen::VectorXd& v) {
+std::uint64_t Store::put_signal(std::int64_t trial, int axis, const char* kind,
+                                const Eigen::VectorXd& v) {
   auto st =
       db_.prepare("INSERT INTO signals(trial, axis, kind, data, checksum) VALUES (?, ?, ?, ?, ?)");
   st.bind(1, trial).bind(2, static_cast<std::int64_t>(axis)).bind(3, std::string_view(kind));
@@ -734,8 +789,36 @@ void Store::put_signal(std::int64_t trial, int axis, const char* kind, const Eig
     data = swapped.data();
   }
   st.bind_blob(4, data, bytes);
-  st.bind(5, stored(d.with_bytes(data, bytes)));
+  const std::uint64_t sum = d.with_bytes(data, bytes);
+  st.bind(5, stored(sum));
   st.run();
+  // A large signal's pages (spilled to the file beyond the 4 MB page cache) start to go to
+  // the disk now instead of in the commit's fsync.
+  if (bytes >= (std::size_t{1} << 20)) start_writeback();
+  return sum;
+}
+
+std::int64_t Store::next_trial() {
+  auto st = db_.prepare("SELECT coalesce(max(trial), 0) + 1 FROM trials");
+  st.step();
+  return st.integer(0);
+}
+
+void Store::record_measured(const std::vector<Eigen::VectorXd>& measured) {
+  if (static_cast<int>(measured.size()) != axes_)
+    throw Failure(path_ + ": cannot record the measured signals of " +
+                  std::to_string(measured.size()) + " axes, the store has " +
+                  std::to_string(axes_) + "; nothing recorded");
+  for (std::size_t i = 0; i < measured.size(); ++i)
+    if (measured[i].size() != samples_)
+      throw Failure(path_ + ": axis " + escape_for_message(axis_names_[i]) + ": measured has " +
+                    std::to_string(measured[i].size()) + " samples, expected " +
+                    std::to_string(samples_) + "; nothing recorded");
+  const std::int64_t trial = next_trial();
+  measured_sums_.clear();
+  for (std::size_t i = 0; i < measured.size(); ++i)
+    measured_sums_.push_back(put_signal(trial, static_cast<int>(i), "measured", measured[i]));
+  measured_trial_ = trial;
 }
 
 // One row of trial_axes with its checksum.
@@ -904,52 +987,96 @@ std::vector<AxisRecord> Store::load(std::int64_t trial, int axes, bool signals) 
   return out;
 }
 
+void Store::put_axis_signals(std::int64_t trial, int axis, const AxisRecord& r) {
+  if (r.applied_from == 0) put_signal(trial, axis, "applied", r.applied);
+  put_signal(trial, axis, "u", r.next.u);
+  put_signal(trial, axis, "z_hat", r.next.z_hat);
+  if (r.next.P.size() > 0) {
+    Eigen::VectorXd flat = Eigen::Map<const Eigen::VectorXd>(r.next.P.data(), r.next.P.size());
+    put_signal(trial, axis, "P", flat);
+  }
+  if (r.clipped) put_signal(trial, axis, "output", r.output);
+  if (r.next.nominal_u.size() != 0) {
+    put_signal(trial, axis, "nominal_u", r.next.nominal_u);
+    put_signal(trial, axis, "nominal_z", r.next.nominal_z);
+  }
+}
+
+void Store::record_signals(std::size_t axis, const AxisRecord& r) {
+  if (measured_trial_ == 0)
+    throw Failure(path_ +
+                  ": the signals of an axis are written ahead only after the measured "
+                  "signals (record_measured); nothing recorded");
+  if (axis >= static_cast<std::size_t>(axes_))
+    throw Failure(path_ + ": cannot record the signals of axis " + std::to_string(axis) +
+                  ", the store has " + std::to_string(axes_) + "; nothing recorded");
+  check_record(axis, r);
+  if (r.applied_from != 0 && (r.applied_from < 0 || r.applied_from >= measured_trial_))
+    throw Failure(path_ + ": axis " + escape_for_message(axis_names_[axis]) +
+                  ": the applied input refers to trial record " + std::to_string(r.applied_from) +
+                  ", expected an earlier trial; nothing recorded");
+  signals_written_.resize(static_cast<std::size_t>(axes_), false);
+  applied_written_.resize(static_cast<std::size_t>(axes_), 0);
+  put_axis_signals(measured_trial_, static_cast<int>(axis), r);
+  signals_written_[axis] = true;
+  applied_written_[axis] = r.applied_from;
+}
+
+// Everything is checked before the first row is written: SQLite would store NaN as NULL and a
+// wrong length would be read back as damage.
+void Store::check_record(std::size_t i, const AxisRecord& r) const {
+  auto refuse = [&](const std::string& what) {
+    throw Failure(path_ + ": axis " + escape_for_message(axis_names_[i]) + ": " + what +
+                  "; nothing recorded");
+  };
+  for (const auto& [name, v] :
+       {std::pair<const char*, std::optional<double>>{"kappa", r.report.kappa},
+        {"p", r.report.p},
+        {"r_delta", r.report.r_delta},
+        {"|z|_inf", r.report.norm_inf},
+        {"|z|_2", r.report.norm_2},
+        {"the next p", r.next.p},
+        {"the solver residual", r.report.solver_residual}})
+    if (v && std::isnan(*v)) refuse(std::string(name) + " is NaN, expected a number");
+  // The applied input is not needed (and may be left empty) when it is kept by reference.
+  for (const auto& [name, v] :
+       {std::pair<const char*, const Eigen::VectorXd*>{"measured", &r.measured},
+        {"applied", r.applied_from == 0 ? &r.applied : nullptr},
+        {"u", &r.next.u},
+        {"output", &r.output}})
+    if (v && v->size() != samples_)
+      refuse(std::string(name) + " has " + std::to_string(v->size()) + " samples, expected " +
+             std::to_string(samples_));
+  if (r.next.z_hat.size() != 0 && r.next.z_hat.size() != samples_)
+    refuse("z_hat has " + std::to_string(r.next.z_hat.size()) + " samples, expected 0 or " +
+           std::to_string(samples_));
+  const bool waits = r.next.nominal_u.size() != 0 || r.next.nominal_z.size() != 0;
+  if (waits && (r.next.nominal_u.size() != samples_ || r.next.nominal_z.size() != samples_))
+    refuse("the waiting state has nominal_u of " + std::to_string(r.next.nominal_u.size()) +
+           " and nominal_z of " + std::to_string(r.next.nominal_z.size()) +
+           " samples, expected both of " + std::to_string(samples_));
+  if (r.next.P.size() != 0 && (r.next.P.rows() != samples_ || r.next.P.cols() != samples_))
+    refuse("P is " + std::to_string(r.next.P.rows()) + "x" + std::to_string(r.next.P.cols()) +
+           ", expected " + std::to_string(samples_) + "x" + std::to_string(samples_));
+  // A group's per-output gain (MimoKalmanIlc) has no column here yet: refused, not dropped.
+  if (r.next.p_outputs.size() != 0)
+    refuse("the state has p_outputs of " + std::to_string(r.next.p_outputs.size()) +
+           " entries, expected none (the store does not hold a per-output gain yet)");
+}
+
 std::int64_t Store::record(long iteration, std::uint64_t measured_hash, bool forced,
                            const std::vector<AxisRecord>& axes) {
   if (static_cast<int>(axes.size()) != axes_)
     throw Failure(path_ + ": cannot record " + std::to_string(axes.size()) +
                   " axes, the store has " + std::to_string(axes_) + "; nothing recorded");
-  // Everything is checked before the first row is written: SQLite would store NaN as NULL and
-  // a wrong length would be read back as damage.
   for (std::size_t i = 0; i < axes.size(); ++i) {
-    const AxisRecord& r = axes[i];
-    auto refuse = [&](const std::string& what) {
-      throw Failure(path_ + ": axis " + escape_for_message(axis_names_[i]) + ": " + what +
-                    "; nothing recorded");
-    };
-    for (const auto& [name, v] :
-         {std::pair<const char*, std::optional<double>>{"kappa", r.report.kappa},
-          {"p", r.report.p},
-          {"r_delta", r.report.r_delta},
-          {"|z|_inf", r.report.norm_inf},
-          {"|z|_2", r.report.norm_2},
-          {"the next p", r.next.p},
-          {"the solver residual", r.report.solver_residual}})
-      if (v && std::isnan(*v)) refuse(std::string(name) + " is NaN, expected a number");
-    // The applied input is not needed (and may be left empty) when it is kept by reference.
-    for (const auto& [name, v] :
-         {std::pair<const char*, const Eigen::VectorXd*>{"measured", &r.measured},
-          {"applied", r.applied_from == 0 ? &r.applied : nullptr},
-          {"u", &r.next.u},
-          {"output", &r.output}})
-      if (v && v->size() != samples_)
-        refuse(std::string(name) + " has " + std::to_string(v->size()) + " samples, expected " +
-               std::to_string(samples_));
-    if (r.next.z_hat.size() != 0 && r.next.z_hat.size() != samples_)
-      refuse("z_hat has " + std::to_string(r.next.z_hat.size()) + " samples, expected 0 or " +
-             std::to_string(samples_));
-    const bool waits = r.next.nominal_u.size() != 0 || r.next.nominal_z.size() != 0;
-    if (waits && (r.next.nominal_u.size() != samples_ || r.next.nominal_z.size() != samples_))
-      refuse("the waiting state has nominal_u of " + std::to_string(r.next.nominal_u.size()) +
-             " and nominal_z of " + std::to_string(r.next.nominal_z.size()) +
-             " samples, expected both of " + std::to_string(samples_));
-    if (r.next.P.size() != 0 && (r.next.P.rows() != samples_ || r.next.P.cols() != samples_))
-      refuse("P is " + std::to_string(r.next.P.rows()) + "x" + std::to_string(r.next.P.cols()) +
-             ", expected " + std::to_string(samples_) + "x" + std::to_string(samples_));
-    // A group's per-output gain (MimoKalmanIlc) has no column here yet: refused, not dropped.
-    if (r.next.p_outputs.size() != 0)
-      refuse("the state has p_outputs of " + std::to_string(r.next.p_outputs.size()) +
-             " entries, expected none (the store does not hold a per-output gain yet)");
+    check_record(i, axes[i]);
+    // Signals written ahead by record_signals() hold the applied input as this record does.
+    if (written_ahead(i) && applied_written_[i] != axes[i].applied_from)
+      throw Failure(path_ + ": axis " + escape_for_message(axis_names_[i]) +
+                    ": the signals were written with the applied input " +
+                    (applied_written_[i] ? "by reference" : "stored") + ", the record has it " +
+                    (axes[i].applied_from ? "by reference" : "stored") + "; nothing recorded");
   }
   Head head = read_head();
   TrialInfo t;
@@ -958,11 +1085,13 @@ std::int64_t Store::record(long iteration, std::uint64_t measured_hash, bool for
   t.measured_hash = measured_hash;
   t.recorded_at = now_utc();
   // The rowid is chosen here, so that the row's checksum can cover it.
-  {
-    auto st = db_.prepare("SELECT coalesce(max(trial), 0) + 1 FROM trials");
-    st.step();
-    t.trial = st.integer(0);
-  }
+  t.trial = next_trial();
+  // Measured signals written ahead by record_measured() belong to this very record.
+  const bool measured_written = measured_trial_ != 0;
+  if (measured_written && measured_trial_ != t.trial)
+    throw Failure(path_ + ": the measured signals were written for trial record " +
+                  std::to_string(measured_trial_) + ", the trial is record " +
+                  std::to_string(t.trial) + "; nothing recorded");
   // An applied input kept by reference names an earlier trial whose output is stored.
   for (std::size_t i = 0; i < axes.size(); ++i) {
     const std::int64_t from = axes[i].applied_from;
@@ -1041,19 +1170,18 @@ std::int64_t Store::record(long iteration, std::uint64_t measured_hash, bool for
     st.bind(19, row.solver_residual);
     bind_count(20, r.report.active_constraints);
     st.run();
-    put_signal(t.trial, axis, "measured", r.measured);
-    if (r.applied_from == 0) put_signal(t.trial, axis, "applied", r.applied);
-    put_signal(t.trial, axis, "u", r.next.u);
-    put_signal(t.trial, axis, "z_hat", r.next.z_hat);
-    if (r.next.P.size() > 0) {
-      Eigen::VectorXd flat = Eigen::Map<const Eigen::VectorXd>(r.next.P.data(), r.next.P.size());
-      put_signal(t.trial, axis, "P", flat);
+    if (!measured_written) {
+      put_signal(t.trial, axis, "measured", r.measured);
+    } else {
+      assert(std::endian::native == std::endian::big ||
+             Digest("signals")
+                     .integer(t.trial)
+                     .integer(axis)
+                     .text("measured")
+                     .with_bytes(r.measured.data(), static_cast<std::size_t>(r.measured.size()) *
+                                                        8) == measured_sums_[i]);
     }
-    if (r.clipped) put_signal(t.trial, axis, "output", r.output);
-    if (row.next_waits) {
-      put_signal(t.trial, axis, "nominal_u", r.next.nominal_u);
-      put_signal(t.trial, axis, "nominal_z", r.next.nominal_z);
-    }
+    if (!written_ahead(i)) put_axis_signals(t.trial, axis, r);
   }
   return t.trial;
 }
