@@ -4,13 +4,16 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 #include <random>
+#include <string_view>
 #include <thread>
 
 #include "csv.hpp"
@@ -93,6 +96,76 @@ TEST(Csv, WriterFormatsEveryValueAsTheOneFormatterAndShortest) {
   }
   char buf[ilc::format_value_max];
   EXPECT_EQ(std::string(buf, write_number(buf, -2.2250738585072014e-308)).size(), 24u);
+}
+
+// write_number (Dragonbox digits, numbers.cpp) gives the bytes of std::to_chars, the
+// independent reference (libstdc++'s Ryu and its layout), on every kind of double: random bit
+// patterns (every exponent, subnormals), the [-1, 1] of real signals, the time column, each
+// decade around the switches between fixed and scientific form, integers near and above 2^53
+// (which to_chars writes exactly), and the edges.
+TEST(Numbers, WriteNumberIsByteIdenticalToToChars) {
+  const double inf = std::numeric_limits<double>::infinity();
+  long compared = 0;
+  std::string first_mismatch;
+  const auto check = [&](double v) {
+    char want[64];
+    char got[64];
+    const auto want_size =
+        static_cast<std::size_t>(std::to_chars(want, want + sizeof want, v).ptr - want);
+    const auto got_size = static_cast<std::size_t>(write_number(got, v) - got);
+    ++compared;
+    const std::string_view w(want, want_size), g(got, got_size);
+    if (first_mismatch.empty() && w != g)
+      first_mismatch = std::string(w) + " written as " + std::string(g);
+  };
+  std::mt19937_64 rng(2026);
+  for (int i = 0; i < 1000000; ++i) {
+    const std::uint64_t bits = rng();
+    double v;
+    std::memcpy(&v, &bits, 8);
+    check(v);
+  }
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  for (int i = 0; i < 300000; ++i) check(unit(rng));
+  for (int t = 0; t < 300000; ++t) check(static_cast<double>(t) * 0.001);
+  for (int e10 = -325; e10 <= 309; ++e10) {
+    const double decade = std::pow(10.0, e10);
+    check(decade);
+    check(-decade);
+    check(std::nextafter(decade, 0.0));
+    check(std::nextafter(decade, inf));
+    for (int k = 0; k < 200; ++k) check((1.0 + static_cast<double>(rng() % 100000) / 1e5) * decade);
+  }
+  for (int i = 0; i < 200000; ++i) {
+    check(static_cast<double>(rng() >> (rng() % 64)));              // integers of every size
+    check(std::ldexp(1.0, static_cast<int>(rng() % 2100) - 1075));  // powers of two
+    check(static_cast<double>(i) * 1e15);
+    check(-static_cast<double>(i) * 1e20);
+  }
+  const double edges[] = {0.0,
+                          -0.0,
+                          5e-324,
+                          -5e-324,
+                          2.2250738585072014e-308,
+                          1.7976931348623157e308,
+                          -1.7976931348623157e308,
+                          9007199254740992.0,
+                          9007199254740993.0,
+                          1e21,
+                          1e22,
+                          1e23,
+                          123456.0,
+                          1234567.0,
+                          1200000.0,
+                          1e-5,
+                          1.5e-5,
+                          0.0001,
+                          inf,
+                          -inf,
+                          std::numeric_limits<double>::quiet_NaN()};
+  for (double v : edges) check(v);
+  EXPECT_EQ(first_mismatch, "");
+  EXPECT_GT(compared, 2500000);
 }
 
 TEST(Csv, TimeColumnCrlfBomSpacesAndPlusAreAccepted) {
