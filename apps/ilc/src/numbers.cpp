@@ -81,10 +81,12 @@ void put_digits(char* p, std::uint64_t m, int n) {
     return;
   }
   const auto high = static_cast<std::uint32_t>(m / 100000000);  // < 10^9
-  if (n == 17) {
-    *p++ = static_cast<char>('0' + high / 100000000);
-    n = 16;
-  }
+  // A 17th digit (16 or 17 digits are a coin toss for real signals: no branch): written at p[0]
+  // and overwritten by the next word unless n is 17.
+  const int top = n == 17 ? 1 : 0;
+  p[0] = static_cast<char>('0' + high / 100000000);
+  p += top;
+  n -= top;
   put_word(p, eight_digits(high % 100000000) >> (8 * (16 - n)));
   put_word(p + n - 8, low);
 }
