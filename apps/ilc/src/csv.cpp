@@ -492,7 +492,13 @@ std::unique_ptr<AtomicFileWriter> prepare_signals(const std::filesystem::path& p
       stream_npy(axes, columns, sample_time, [&](std::string_view part) { file->write(part); });
       break;
     case SignalFormat::mat:
-      file->write(format_mat(axes, columns, sample_time));
+      // In pieces, so that the writeback of each (AtomicFileWriter::write) overlaps the copy of
+      // the next.
+      stream_mat(axes, columns, sample_time, [&](std::string_view bytes) {
+        constexpr std::size_t piece = std::size_t{4} << 20;
+        for (std::size_t at = 0; at < bytes.size(); at += piece)
+          file->write(bytes.substr(at, piece));
+      });
       break;
     case SignalFormat::csv:
       stream_signals(axes, columns, sample_time, [&](std::string_view part) { file->write(part); });
