@@ -418,6 +418,9 @@ std::string header_line(const std::vector<std::string>& axes, std::optional<doub
 /// block, so that a 10^6-row file never needs its whole text in memory (fresh memory costs
 /// page faults on the order of the formatting itself).
 constexpr Eigen::Index stream_block_rows = 1 << 15;
+/// Rows per block of prepare_csv_files, smaller: each thread keeps a buffer per file (4 files,
+/// 2 threads: 8 buffers of ~0.6 MB instead of ~3 MB, less fresh memory, and each in L2).
+constexpr Eigen::Index export_block_rows = 1 << 13;
 
 // The CSV text in order, handed to sink in pieces: in rounds, `threads` workers format
 // consecutive blocks of rows into their own reused buffers, then sink gets the blocks in order.
@@ -519,7 +522,7 @@ std::vector<std::unique_ptr<AtomicFileWriter>> prepare_csv_files(
   }
   if (files == 0) return out;
   const Eigen::Index n = columns.front().empty() ? 0 : columns.front().front()->size();
-  const auto blocks = static_cast<std::size_t>((n + stream_block_rows - 1) / stream_block_rows);
+  const auto blocks = static_cast<std::size_t>((n + export_block_rows - 1) / export_block_rows);
   // Item b is block b of every file, taken in order, so that every file advances at the pace
   // of the others and a block's predecessor in its file was taken before it. The time column of
   // the block is formatted once for all files.
@@ -533,8 +536,8 @@ std::vector<std::unique_ptr<AtomicFileWriter>> prepare_csv_files(
     std::vector<char> times;
     std::vector<unsigned char> time_sizes;
     for (std::size_t b = next++; b < blocks; b = next++) {
-      const auto from = static_cast<Eigen::Index>(b) * stream_block_rows;
-      const Eigen::Index to = std::min(n, from + stream_block_rows);
+      const auto from = static_cast<Eigen::Index>(b) * export_block_rows;
+      const Eigen::Index to = std::min(n, from + export_block_rows);
       try {
         if (sample_time) {
           times.resize(static_cast<std::size_t>(to - from) * ilc::format_value_max);

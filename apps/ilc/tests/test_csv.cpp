@@ -170,15 +170,15 @@ TEST(Numbers, WriteNumberIsByteIdenticalToToChars) {
 
 // prepare_csv_files (the export's writer: one pool of threads over the row blocks of every file,
 // the time column formatted once per block) writes each file with the bytes of format_signals
-// (the streamed writer of one file, block by block) on sizes around the block of 2^15 rows and
+// (the streamed writer of one file, block by block) on sizes around its block of 2^13 rows and
 // above the size that takes more than one thread, with and without the time column; and a
 // failure leaves no file.
 TEST(Csv, ExportWriterGivesEachFileTheBytesOfTheOneFileWriter) {
   ilc::test::ScratchDir dir;
   std::mt19937_64 rng(5);
   std::normal_distribution<double> normal(0.0, 3.0);
-  for (const Eigen::Index n : {Eigen::Index{0}, Eigen::Index{1}, Eigen::Index{32768},
-                               Eigen::Index{32769}, Eigen::Index{100001}}) {
+  for (const Eigen::Index n : {Eigen::Index{0}, Eigen::Index{1}, Eigen::Index{8192},
+                               Eigen::Index{8193}, Eigen::Index{100001}}) {
     for (const bool timed : {false, true}) {
       std::vector<std::vector<Eigen::VectorXd>> signals(3, std::vector<Eigen::VectorXd>(2));
       std::vector<ColumnRefs> refs;
