@@ -48,6 +48,12 @@ if(ILC_INSTALL)
           COMPONENT tool)
 endif()
 
+if(ILC_BUILD_BENCHMARKS)
+  # The signal files' number formatter against std::to_chars (Google Benchmark).
+  add_executable(bench_numbers bench/bench_numbers.cpp)
+  target_link_libraries(bench_numbers PRIVATE ilc_app benchmark::benchmark ilc_warnings)
+endif()
+
 if(ILC_BUILD_TESTS)
   # A test build of the tool with the ILC_FAULT crash points (files.hpp) compiled in; the
   # Release `ilc` above has none.
