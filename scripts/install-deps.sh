@@ -9,7 +9,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libcli11-dev libyaml-cpp-dev libsqlite3-dev sqlite3
   libmujoco-dev
-  libxxhash-dev libmatio-dev libfmt-dev
+  libxxhash-dev libmatio-dev
   clang-14 libfuzzer-14-dev libclang-rt-14-dev
   python3 python3-dev python3-matplotlib python3-numpy python3-pytest python3-setuptools pybind11-dev
 )

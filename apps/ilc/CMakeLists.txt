@@ -9,15 +9,12 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 # libmatio (Debian's libmatio-dev, with HDF5 for v7.3) for .mat signal files.
 pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET matio)
-# libfmt (Debian's libfmt-dev) for the shortest digits of the signal files' numbers (Dragonbox,
-# numbers.cpp: write_number), about twice as fast as std::to_chars with the same bytes.
-find_package(fmt REQUIRED)
 
 # The sources without crash points, compiled once for both builds of the tool.
 add_library(ilc_app_objects OBJECT src/csv.cpp src/job.cpp src/matfile.cpp src/npy.cpp src/numbers.cpp
             src/sqlite.cpp src/store.cpp src/workflow.cpp)
 target_include_directories(ilc_app_objects PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(ilc_app_objects PUBLIC ilc::ilc yaml-cpp SQLite::SQLite3 Threads::Threads PkgConfig::XXHASH PkgConfig::MATIO CLI11::CLI11 fmt::fmt PRIVATE ilc_warnings)
+target_link_libraries(ilc_app_objects PUBLIC ilc::ilc yaml-cpp SQLite::SQLite3 Threads::Threads PkgConfig::XXHASH PkgConfig::MATIO CLI11::CLI11 PRIVATE ilc_warnings)
 target_compile_definitions(ilc_app_objects PUBLIC ILC_APP_VERSION="${PROJECT_VERSION}")
 
 # Where `ilc experiment` looks in the build tree (only when the running ilc is the one built
@@ -46,12 +43,6 @@ if(ILC_INSTALL)
   install(TARGETS ilc_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT tool)
   install(FILES ${PROJECT_SOURCE_DIR}/scripts/plot_learning.py DESTINATION ${CMAKE_INSTALL_DATADIR}/ilc
           COMPONENT tool)
-endif()
-
-if(ILC_BUILD_BENCHMARKS)
-  # The signal files' number formatter against std::to_chars (Google Benchmark).
-  add_executable(bench_numbers bench/bench_numbers.cpp)
-  target_link_libraries(bench_numbers PRIVATE ilc_app benchmark::benchmark ilc_warnings)
 endif()
 
 if(ILC_BUILD_TESTS)

@@ -1,5 +1,5 @@
 // Number formatting and parsing that round-trips doubles exactly (std::to_chars shortest form,
-// std::from_chars; the signal files' writer the same bytes from libfmt's Dragonbox digits).
+// std::from_chars).
 #pragma once
 
 #include <ilc/types.hpp>
@@ -16,14 +16,7 @@ std::string format_number(double v);
 /// Appends format_number(v) to out without a temporary string (ilc::format_value_to).
 void append_number(std::string& out, double v);
 /// format_number(v) written to [first, first + ilc::format_value_max); returns one past the end.
-/// The bytes are those of std::to_chars(first, last, v) (ilc::format_value_to), made about twice
-/// as fast: the shortest digits come from Dragonbox (libfmt's fmt::detail::dragonbox::to_decimal,
-/// which like libstdc++'s Ryu gives the shortest digits nearest to v), laid out as the standard's
-/// plain to_chars does: fixed or scientific, whichever is shorter, fixed on a tie; a fixed
-/// integer that the shortest digits end in zeros ("1.2e+21" written as 22 digits) is the exact
-/// value of v, as libstdc++ prints it. May write anywhere in [first, first + format_value_max).
-/// tests/test_csv.cpp compares it with std::to_chars on millions of values.
-char* write_number(char* first, double v);
+inline char* write_number(char* first, double v) { return ilc::format_value_to(first, v); }
 /// Parses the whole of text (one optional sign: "+1", "-1"; never "+-1") as a decimal double;
 /// nullopt when text is not a number. Non-finite values ("nan", "inf") parse; callers check
 /// finiteness.
