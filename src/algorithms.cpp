@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "ilc/design.hpp"
+#include "structured_update.hpp"
 
 namespace ilc {
 namespace {
@@ -121,26 +122,35 @@ TrialReport KalmanIlc::do_step(LearningState& state, const Vector& z, const Vect
   // and a fresh 8 MB vector as much again in page faults: the correction S^-1 innovation is
   // solved into z_hat_next and z_hat_k added in place, so no pass writes a separate output
   // stream for it and, without an applied input, `correction` is never needed.
-  Vector& innovation = ws.innovation;
-  innovation = kappa * (z - state.z_hat);
-  if (applied) {
-    ws.input_delta = *applied - state.u;
-    lq_->apply_G(ws.input_delta, ws.correction);  // G (u_k^a - u_k), correction as scratch
-    innovation -= ws.correction;
-  }
+  // The structured backend fuses all of it, without an applied input, into three block passes
+  // with the same operations sample for sample (src/structured_update.hpp).
   Vector& z_next = ws.z_hat_next;
   Vector& u_next = ws.u_next;
-  lq_->solve_S(innovation, z_next);  // S^-1 innovation = z_hat_{k+1} - z_hat_k
-  z_next += state.z_hat;
-  lq_->control(z_next, u_next);
+  const bool adaptive = o.rule == GainRule::adaptive;
+  double energy = 0.0;  // model_error_energy(u_{k+1} - u_k^a), the adaptive rule's
+  if (applied ||
+      !detail::structured_kalman_update(*lq_, kappa, z, state.z_hat, adaptive ? &state.u : nullptr,
+                                        z_next, u_next, energy)) {
+    Vector& innovation = ws.innovation;
+    innovation = kappa * (z - state.z_hat);
+    if (applied) {
+      ws.input_delta = *applied - state.u;
+      lq_->apply_G(ws.input_delta, ws.correction);  // G (u_k^a - u_k), correction as scratch
+      innovation -= ws.correction;
+    }
+    lq_->solve_S(innovation, z_next);  // S^-1 innovation = z_hat_{k+1} - z_hat_k
+    z_next += state.z_hat;
+    lq_->control(z_next, u_next);
+    if (adaptive) {
+      ws.du = u_next - (applied ? *applied : state.u);
+      energy = lq_->model_error_energy(ws.du);
+    }
+  }
 
   double p_new = state.p;
   if (o.rule != GainRule::fixed) {
     double r_delta = o.r_delta_d;
-    if (o.rule == GainRule::adaptive) {
-      ws.du = u_next - (applied ? *applied : state.u);
-      r_delta += lq_->model_error_energy(ws.du) / static_cast<double>(n - 1);
-    }
+    if (adaptive) r_delta += energy / static_cast<double>(n - 1);
     p_new = p_next(state.p, o.r_n, r_delta);
     report.p = state.p;
     report.r_delta = r_delta;

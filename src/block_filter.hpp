@@ -17,7 +17,7 @@
 // serially, and so does everything when A^L is not finite (a strongly unstable recursion).
 //
 // A Step is a struct with `static constexpr int kOrder = M` and
-//   template <class V> void operator()(V (&s)[M], const V& x, V& y) const
+//   template <class V> void operator()(V* s, const V& x, V& y) const
 // which advances the state s by one sample of input x and sets the output y; it must be linear
 // in (s, x). V is double (the serial tail, and A^L), Pack2 (two lanes: SSE2, the x86-64
 // baseline, else two scalars) or Avx4 (four lanes, compiled for AVX and chosen at run time when
@@ -27,6 +27,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <vector>
@@ -38,6 +39,12 @@
 #endif
 
 namespace ilc::detail {
+
+#if defined(__GNUC__)
+#define ILC_ALWAYS_INLINE __attribute__((always_inline)) inline
+#else
+#define ILC_ALWAYS_INLINE inline
+#endif
 
 /// Two lanes of doubles with +, -, * lane by lane (no fused multiply-add, so each lane rounds
 /// exactly as the scalar code does): SSE2 where the target has it (all x86-64), else two scalars.
@@ -132,6 +139,8 @@ constexpr int kLanes = 16;
 constexpr Eigen::Index kSubBlock = 1032;
 /// Samples per chunk.
 constexpr Eigen::Index kChunk = kLanes * kSubBlock;
+/// At most this many state vectors of a pass are advanced side by side (pass_chunks).
+constexpr int kLiveStates = 12;
 
 /// A^L of a recursion, row-major M x M; empty when not finite (then block_run is serial).
 /// Entries below the smallest normal double are set to 0: they would only add subnormal
@@ -142,18 +151,62 @@ struct BlockPower {
   bool usable() const { return !power.empty(); }
 };
 
-/// A^L by running the recursion itself L steps from each unit state with zero input.
-template <class Step>
-BlockPower make_block_power(const Step& step) {
-  constexpr int M = Step::kOrder;
+/// One scalar lane: the serial samples of a pass (after the last whole chunk) and its A^L.
+template <>
+struct Lanes<double> {
+  static constexpr int kWidth = 1;
+  static void gather(double& v, const double* p, Eigen::Index) { v = *p; }
+  static void scatter(double v, double* p, Eigen::Index) { *p = v; }
+  static double get(double v, int) { return v; }
+  static void make(double& v, const double* x) { v = x[0]; }
+  static void zero(double& v) { v = 0.0; }
+};
+
+// ---------------------------------------------------------------------------------------------
+// Passes. A pass is a recursion that reads its own inputs and writes its own outputs, so that
+// several cascaded recursions (and the vector arithmetic between them) run as one block pass,
+// over one combined state, reading and writing each n-vector once. A pass has
+//   static constexpr int kOrder = M;
+//   template <class V, bool Write>
+//   void operator()(V* s, Eigen::Index at, Eigen::Index stride, V& value) const
+// which, for the lanes at samples at, at + stride, ... (at and stride count in the direction of
+// the pass, already multiplied by it), loads its inputs there, advances s by one sample, stores its
+// outputs there when Write, and sets `value`, whose square an energy pass sums. It must be
+// linear in (s, inputs). StepPass makes one from a Step with one input and one output array.
+// ---------------------------------------------------------------------------------------------
+
+/// A Step reading in[at] and, when Store, writing out[at].
+template <class Step, bool Store = true>
+struct StepPass {
+  static constexpr int kOrder = Step::kOrder;
+  Step step;
+  const double* in;
+  double* out;
+
+  template <class V, bool Write>
+  ILC_ALWAYS_INLINE void operator()(V* s, Eigen::Index at, Eigen::Index stride, V& value) const {
+    V x;
+    Lanes<V>::gather(x, in + at, stride);
+    step(s, x, value);
+    if constexpr (Write && Store) Lanes<V>::scatter(value, out + at, stride);
+  }
+};
+
+/// A^L of a pass: the pass itself run L steps from each unit state with zero input (`zero_pass`
+/// must read zeros at index 0 and is never asked to write).
+template <class Pass>
+BlockPower make_pass_power(const Pass& zero_pass) {
+  constexpr int M = Pass::kOrder;
   BlockPower p;
   p.m = M;
   p.power.resize(static_cast<std::size_t>(M) * M);
   for (int c = 0; c < M; ++c) {
     double s[M] = {};
     s[c] = 1.0;
-    double y;
-    for (Eigen::Index k = 0; k < kSubBlock; ++k) step(s, 0.0, y);
+    for (Eigen::Index k = 0; k < kSubBlock; ++k) {
+      double y;
+      zero_pass.template operator()<double, false>(s, 0, 0, y);
+    }
     for (int r = 0; r < M; ++r) {
       if (!std::isfinite(s[r])) {
         p.power.clear();
@@ -166,23 +219,29 @@ BlockPower make_block_power(const Step& step) {
   return p;
 }
 
-#if defined(__GNUC__)
-#define ILC_ALWAYS_INLINE __attribute__((always_inline)) inline
-#else
-#define ILC_ALWAYS_INLINE inline
-#endif
+/// A^L by running the recursion itself L steps from each unit state with zero input.
+template <class Step>
+BlockPower make_block_power(const Step& step) {
+  static const double zero = 0.0;
+  return make_pass_power(StepPass<Step, false>{step, &zero, nullptr});
+}
 
-/// The whole chunks of block_run with lane type V; returns the energy of their outputs (Energy)
+/// The whole chunks of pass_run with lane type V; returns the energy of their outputs (Energy)
 /// and leaves `cur` at the state after them.
-template <class V, bool Energy, class Step>
-ILC_ALWAYS_INLINE double block_chunks(const Step& step,
-                                      const double (&power)[Step::kOrder][Step::kOrder],
-                                      const double* in, double* out, Eigen::Index chunks,
-                                      Eigen::Index dir, double (&cur)[Step::kOrder]) {
-  constexpr int M = Step::kOrder;
+template <class V, bool Energy, class Pass>
+ILC_ALWAYS_INLINE double pass_chunks(const Pass& pass,
+                                     const double (&power)[Pass::kOrder][Pass::kOrder],
+                                     Eigen::Index chunks, Eigen::Index dir,
+                                     double (&cur)[Pass::kOrder]) {
+  constexpr int M = Pass::kOrder;
   constexpr int W = Lanes<V>::kWidth;
   constexpr int P = kLanes / W;
   static_assert(P * W == kLanes, "whole packs");
+  // Packs run side by side in groups of G, G M <= kLiveStates (at least one pack), so that their
+  // states stay in the 16 vector registers: a fused pass of order 6 over all four AVX packs
+  // (24 state vectors) spilled to the stack. Lanes are independent, so the grouping changes the
+  // order of memory accesses only, never a result.
+  constexpr int G = std::max(1, std::min(P, kLiveStates / M));
   V pack_energy[P];
   for (int q = 0; q < P; ++q) Lanes<V>::zero(pack_energy[q]);
   const Eigen::Index stride = dir * kSubBlock;  // between the lanes' samples at one step
@@ -191,12 +250,13 @@ ILC_ALWAYS_INLINE double block_chunks(const Step& step,
     V s[P][M];  // pack q holds lanes q W .. q W + W - 1
     for (int q = 0; q < P; ++q)
       for (int r = 0; r < M; ++r) Lanes<V>::zero(s[q][r]);
-    for (Eigen::Index k = 0; k < kSubBlock; ++k) {  // pass 1
-      const double* p = in + base + k * dir;
-      for (int q = 0; q < P; ++q) {
-        V x, y;
-        Lanes<V>::gather(x, p + q * W * stride, stride);
-        step(s[q], x, y);
+    for (int g = 0; g < P; g += G) {  // pass 1
+      for (Eigen::Index k = 0; k < kSubBlock; ++k) {
+        const Eigen::Index at = base + k * dir;
+        for (int q = g; q < std::min(g + G, P); ++q) {
+          V y;
+          pass.template operator()<V, false>(s[q], at + q * W * stride, stride, y);
+        }
       }
     }
     double e[kLanes][M];  // the zero-state end states, lane by lane
@@ -214,17 +274,13 @@ ILC_ALWAYS_INLINE double block_chunks(const Step& step,
     }
     for (int q = 0; q < P; ++q)
       for (int r = 0; r < M; ++r) Lanes<V>::make(s[q][r], &start[r][q * W]);
-    for (Eigen::Index k = 0; k < kSubBlock; ++k) {  // pass 2
-      const Eigen::Index at = base + k * dir;
-      for (int q = 0; q < P; ++q) {
-        const Eigen::Index lane0 = at + q * W * stride;
-        V x, y;
-        Lanes<V>::gather(x, in + lane0, stride);
-        step(s[q], x, y);
-        if constexpr (Energy) {
-          pack_energy[q] += y * y;
-        } else {
-          Lanes<V>::scatter(y, out + lane0, stride);
+    for (int g = 0; g < P; g += G) {  // pass 2
+      for (Eigen::Index k = 0; k < kSubBlock; ++k) {
+        const Eigen::Index at = base + k * dir;
+        for (int q = g; q < std::min(g + G, P); ++q) {
+          V y;
+          pass.template operator()<V, true>(s[q], at + q * W * stride, stride, y);
+          if constexpr (Energy) pack_energy[q] += y * y;
         }
       }
     }
@@ -239,11 +295,11 @@ ILC_ALWAYS_INLINE double block_chunks(const Step& step,
 }
 
 #if defined(ILC_BLOCK_AVX)
-template <bool Energy, class Step>
-__attribute__((target("avx"))) double block_chunks_avx(
-    const Step& step, const double (&power)[Step::kOrder][Step::kOrder], const double* in,
-    double* out, Eigen::Index chunks, Eigen::Index dir, double (&cur)[Step::kOrder]) {
-  return block_chunks<Avx4, Energy>(step, power, in, out, chunks, dir, cur);
+template <bool Energy, class Pass>
+__attribute__((target("avx"))) double pass_chunks_avx(
+    const Pass& pass, const double (&power)[Pass::kOrder][Pass::kOrder], Eigen::Index chunks,
+    Eigen::Index dir, double (&cur)[Pass::kOrder]) {
+  return pass_chunks<Avx4, Energy>(pass, power, chunks, dir, cur);
 }
 
 inline bool have_avx() {
@@ -264,16 +320,16 @@ inline bool avx_lanes_available() {
 #endif
 }
 
-/// Runs the recursion over the len samples in[0], in[dir], ..., in[(len-1) dir] (dir = +1 or -1)
-/// from the M-vector `state`, which is left at the state after the last sample. With Energy
-/// false, writes out[k dir] = y(k) and returns 0 (out may be in); with Energy true, writes
-/// nothing and returns the sum of y(k)^2. The result does not depend on the lane type.
-template <bool Energy, class Step>
-double block_run(const Step& step_in, const BlockPower& pw, const double* in, double* out,
-                 Eigen::Index len, Eigen::Index dir, double* state,
-                 LaneType lanes = LaneType::automatic) {
-  constexpr int M = Step::kOrder;
-  const Step step = step_in;  // a local copy: its coefficients cannot alias `out`
+/// Runs the pass over the len samples at 0, dir, ..., (len-1) dir (dir = +1 or -1) from the
+/// M-vector `state`, which is left at the state after the last sample; the pass writes its
+/// outputs. With Energy, returns the sum of the squares of the pass's values (summed lane by lane
+/// in the lanes' order, then the serial tail), else 0. The result does not depend on the lane
+/// type.
+template <bool Energy, class Pass>
+double pass_run(const Pass& pass_in, const BlockPower& pw, Eigen::Index len, Eigen::Index dir,
+                double* state, LaneType lanes = LaneType::automatic) {
+  constexpr int M = Pass::kOrder;
+  const Pass pass = pass_in;  // a local copy: its coefficients cannot alias the outputs
   double cur[M];
   for (int r = 0; r < M; ++r) cur[r] = state[r];
   double energy = 0.0;
@@ -285,26 +341,33 @@ double block_run(const Step& step_in, const BlockPower& pw, const double* in, do
 #if defined(ILC_BLOCK_AVX)
     const bool avx = lanes == LaneType::avx4 || (lanes == LaneType::automatic && have_avx());
     if (avx) {
-      energy = block_chunks_avx<Energy>(step, power, in, out, chunks, dir, cur);
+      energy = pass_chunks_avx<Energy>(pass, power, chunks, dir, cur);
     } else {
-      energy = block_chunks<Pack2, Energy>(step, power, in, out, chunks, dir, cur);
+      energy = pass_chunks<Pack2, Energy>(pass, power, chunks, dir, cur);
     }
 #else
     (void)lanes;
-    energy = block_chunks<Pack2, Energy>(step, power, in, out, chunks, dir, cur);
+    energy = pass_chunks<Pack2, Energy>(pass, power, chunks, dir, cur);
 #endif
   }
   for (Eigen::Index k = chunks * kChunk; k < len; ++k) {  // after the last whole chunk: serially
     double y;
-    step(cur, in[k * dir], y);
-    if constexpr (Energy) {
-      energy += y * y;
-    } else {
-      out[k * dir] = y;
-    }
+    pass.template operator()<double, true>(cur, k * dir, 0, y);
+    if constexpr (Energy) energy += y * y;
   }
   for (int r = 0; r < M; ++r) state[r] = cur[r];
   return energy;
+}
+
+/// Runs the recursion over the len samples in[0], in[dir], ..., in[(len-1) dir] (dir = +1 or -1)
+/// from the M-vector `state`, which is left at the state after the last sample. With Energy
+/// false, writes out[k dir] = y(k) and returns 0 (out may be in); with Energy true, writes
+/// nothing and returns the sum of y(k)^2. The result does not depend on the lane type.
+template <bool Energy, class Step>
+double block_run(const Step& step, const BlockPower& pw, const double* in, double* out,
+                 Eigen::Index len, Eigen::Index dir, double* state,
+                 LaneType lanes = LaneType::automatic) {
+  return pass_run<Energy>(StepPass<Step, !Energy>{step, in, out}, pw, len, dir, state, lanes);
 }
 
 /// Direct form II transposed of order M with the arithmetic of filter_kernel (filter_kernels.hpp):
@@ -325,7 +388,7 @@ struct Df2tStep {
   }
 
   template <class V>
-  ILC_ALWAYS_INLINE void operator()(V (&s)[M], const V& x, V& y) const {
+  ILC_ALWAYS_INLINE void operator()(V* s, const V& x, V& y) const {
     const V w = b[0] * x + s[0];
     for (int i = 0; i + 1 < M; ++i) s[i] = b[i + 1] * x - a[i + 1] * w + s[i + 1];
     s[M - 1] = b[M] * x - a[M] * w;
@@ -351,7 +414,7 @@ struct KalmanForwardStep {
   }
 
   template <class V>
-  ILC_ALWAYS_INLINE void operator()(V (&x)[M], const V& v, V& y) const {
+  ILC_ALWAYS_INLINE void operator()(V* x, const V& v, V& y) const {
     const V x0 = x[0];
     for (int i = 0; i + 1 < M; ++i) x[i] = (x[i + 1] + K[i] * v) - c[i] * x0;
     x[M - 1] = K[M - 1] * v - c[M - 1] * x0;
@@ -375,7 +438,7 @@ struct KalmanBackwardStep {
   }
 
   template <class V>
-  ILC_ALWAYS_INLINE void operator()(V (&lam)[M], const V& s, V& y) const {
+  ILC_ALWAYS_INLINE void operator()(V* lam, const V& s, V& y) const {
     V yt = s;
     for (int i = 0; i < M; ++i) yt += K[i] * lam[i];
     V acc = -s;

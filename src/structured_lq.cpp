@@ -37,6 +37,7 @@
 #include "block_filter.hpp"
 #include "filter_kernels.hpp"
 #include "ilc/lq.hpp"
+#include "structured_update.hpp"
 
 namespace ilc {
 namespace {
@@ -47,6 +48,7 @@ using detail::BlockPower;
 using detail::convolve;
 using detail::dispatch;
 using detail::kMaxFixedOrder;
+using detail::kMaxFusedOrder;
 using detail::padded;
 using detail::Polynomials;
 
@@ -360,6 +362,96 @@ struct Solve {
 };
 
 // ---------------------------------------------------------------------------------------------
+// The fused step (structured_update.hpp): three passes over one combined state each, with the
+// arithmetic of the operations one by one (solve_kernel, block_filter and the vector expressions
+// of KalmanIlc::do_step), sample for sample.
+// ---------------------------------------------------------------------------------------------
+
+using detail::Df2tStep;
+using detail::KalmanBackwardStep;
+using detail::KalmanForwardStep;
+using detail::Lanes;
+
+/// The innovations pass with its input formed on the fly: v = kappa (z - z_hat), out = S-scaled
+/// innovations eps / Sigma.
+template <int MF>
+struct ForwardPass {
+  static constexpr int kOrder = MF;
+  KalmanForwardStep<MF> step;
+  double kappa;
+  const double* z;
+  const double* z_hat;
+  double* out;
+
+  template <class V, bool Write>
+  ILC_ALWAYS_INLINE void operator()(V* x, Eigen::Index at, Eigen::Index stride, V& value) const {
+    V zt, zh;
+    Lanes<V>::gather(zt, z + at, stride);
+    Lanes<V>::gather(zh, z_hat + at, stride);
+    const V v = kappa * (zt - zh);
+    step(x, v, value);
+    if constexpr (Write) Lanes<V>::scatter(value, out + at, stride);
+  }
+};
+
+/// Anti-causal: the adjoint pass of the solve (state lam, MF), z_next = y + z_hat, then G^T
+/// (MG) and H^T (MH) on z_next. Reads the scaled innovations from z_next and overwrites them;
+/// writes H^T G^T z_next into w.
+template <int MF, int MG, int MH>
+struct BackwardPass {
+  static constexpr int kOrder = MF + MG + MH;
+  KalmanBackwardStep<MF> back;
+  Df2tStep<MG> g;
+  Df2tStep<MH> h;
+  const double* z_hat;
+  double* z_next;
+  double* w;
+
+  template <class V, bool Write>
+  ILC_ALWAYS_INLINE void operator()(V* s, Eigen::Index at, Eigen::Index stride, V& value) const {
+    V st, zh;
+    Lanes<V>::gather(st, z_next + at, stride);
+    V y;
+    back(s, st, y);
+    Lanes<V>::gather(zh, z_hat + at, stride);
+    const V zn = y + zh;
+    if constexpr (Write) Lanes<V>::scatter(zn, z_next + at, stride);
+    V gz;
+    g(s + MF, zn, gz);
+    h(s + MF + MG, gz, value);
+    if constexpr (Write) Lanes<V>::scatter(value, w + at, stride);
+  }
+};
+
+/// Causal: u = -zeta H w (in place in u), du = u - u_base, and G du, whose squares the energy
+/// pass sums.
+template <int MH, int MG>
+struct FinalPass {
+  static constexpr int kOrder = MH + MG;
+  Df2tStep<MH> h;  // scale -zeta
+  Df2tStep<MG> g;  // scale 1
+  const double* u_base;
+  double* u;
+
+  template <class V, bool Write>
+  ILC_ALWAYS_INLINE void operator()(V* s, Eigen::Index at, Eigen::Index stride, V& value) const {
+    V wt, base;
+    Lanes<V>::gather(wt, u + at, stride);
+    V ut;
+    h(s, wt, ut);
+    if constexpr (Write) Lanes<V>::scatter(ut, u + at, stride);
+    Lanes<V>::gather(base, u_base + at, stride);
+    const V du = ut - base;
+    g(s + MH, du, value);
+  }
+};
+
+/// A^L of the fused backward and final passes of one design.
+struct FusedPowers {
+  BlockPower backward, final_pass;
+};
+
+// ---------------------------------------------------------------------------------------------
 
 class StructuredLq final : public LqOperator {
  public:
@@ -373,7 +465,25 @@ class StructuredLq final : public LqOperator {
         f_(series(g_, h_)),
         g_power_(detail::df2t_block_power(g_)),
         h_power_(detail::df2t_block_power(h_)),
-        fac_(factorise(f_, zeta_, n)) {}
+        fac_(factorise(f_, zeta_, n)) {
+    if (has_h_ && fac_.m == g_.m + h_.m) fused_ = fused_for(g_.m, h_.m);
+    if (fused_.run) fused_powers_ = fused_.powers(*this);
+  }
+
+  /// structured_update.hpp; false when the orders have no fused passes.
+  bool kalman_update(double kappa, const Vector& z, const Vector& z_hat, const Vector* u_base,
+                     Vector& z_next, Vector& u_next, double& energy) const {
+    if (!fused_.run) return false;
+    assert(z.size() == n_ && z_hat.size() == n_ && (!u_base || u_base->size() == n_));
+    z_next.resize(n_);
+    u_next.resize(n_);
+    assert(z_next.data() != z.data() && z_next.data() != z_hat.data());
+    assert(u_next.data() != z.data() && u_next.data() != z_hat.data());
+    assert(!u_base || (u_base->data() != z_next.data() && u_base->data() != u_next.data()));
+    energy = fused_.run(*this, kappa, z.data(), z_hat.data(), u_base ? u_base->data() : nullptr,
+                        z_next.data(), u_next.data());
+    return true;
+  }
 
   Eigen::Index samples() const override { return n_; }
   Backend backend() const override { return Backend::structured; }
@@ -423,6 +533,115 @@ class StructuredLq final : public LqOperator {
     return padded(convolve(g.b, h.b), convolve(g.a, h.a));
   }
 
+  /// The fused step for G of order MG and H of order MH (F of order MG + MH); returns the energy.
+  template <int MG, int MH>
+  static double fused_run(const StructuredLq& lq, double kappa, const double* z,
+                          const double* z_hat, const double* u_base, double* z_next, double* u) {
+    constexpr int MF = MG + MH;
+    const Factorisation& f = lq.fac_;
+    const Eigen::Index n = lq.n_;
+    const Eigen::Index T = std::min(f.stored(), n);
+    const double* a = f.a.data();
+    double c[MF];
+    // (1) the innovations of kappa (z - z_hat): time-varying gains, then the stationary rest.
+    double x[MF] = {};
+    for (Eigen::Index t = 0; t < T; ++t) {
+      const double* K = &f.gains[static_cast<std::size_t>(t) * MF];
+      for (int i = 0; i < MF; ++i) c[i] = a[i] + K[i];
+      const ForwardPass<MF> pass{
+          KalmanForwardStep<MF>(K, c, f.inv_sigma[static_cast<std::size_t>(t)]), kappa, z, z_hat,
+          z_next};
+      double y;
+      pass.template operator()<double, true>(x, t, 0, y);
+    }
+    const ForwardPass<MF> forward{
+        KalmanForwardStep<MF>(f.gain_inf.data(), f.c_inf.data(), f.inv_sigma_inf), kappa, z + T,
+        z_hat + T, z_next + T};
+    detail::pass_run<false>(forward, f.forward_power, n - T, 1, x);
+    // (2) anti-causal: the adjoint pass, + z_hat, G^T, H^T; the stationary part first.
+    const Df2tStep<MG> g(lq.g_, 1.0);
+    const Df2tStep<MH> h(lq.h_, 1.0);
+    double s[MF + MG + MH] = {};
+    const BackwardPass<MF, MG, MH> backward{
+        KalmanBackwardStep<MF>(f.gain_inf.data(), f.c_inf.data()),
+        g,
+        h,
+        z_hat + (n - 1),
+        z_next + (n - 1),
+        u + (n - 1)};
+    detail::pass_run<false>(backward, lq.fused_powers_.backward, n - T, -1, s);
+    for (Eigen::Index t = T - 1; t >= 0; --t) {
+      const double* K = &f.gains[static_cast<std::size_t>(t) * MF];
+      for (int i = 0; i < MF; ++i) c[i] = a[i] + K[i];
+      const BackwardPass<MF, MG, MH> pass{KalmanBackwardStep<MF>(K, c), g, h, z_hat, z_next, u};
+      double y;
+      pass.template operator()<double, true>(s, t, 0, y);
+    }
+    // (3) causal: u = -zeta H w, and the energy of G (u - u_base).
+    if (!u_base || lq.delta_g_ == 0.0) {
+      block_filter(lq.h_, lq.h_power_, u, u, n, false, -lq.zeta_);
+      return 0.0;
+    }
+    double sf[MH + MG] = {};
+    const FinalPass<MH, MG> final_pass{Df2tStep<MH>(lq.h_, -lq.zeta_), g, u_base, u};
+    return lq.delta_g_ * lq.delta_g_ *
+           detail::pass_run<true>(final_pass, lq.fused_powers_.final_pass, n, 1, sf);
+  }
+
+  /// A^L of the fused backward and final passes (the forward pass is the solve's).
+  template <int MG, int MH>
+  static FusedPowers fused_powers(const StructuredLq& lq) {
+    constexpr int MF = MG + MH;
+    const Factorisation& f = lq.fac_;
+    double zero = 0.0;  // the zero input; the passes never write while A^L is computed
+    const Df2tStep<MG> g(lq.g_, 1.0);
+    FusedPowers p;
+    p.backward = detail::make_pass_power(
+        BackwardPass<MF, MG, MH>{KalmanBackwardStep<MF>(f.gain_inf.data(), f.c_inf.data()), g,
+                                 Df2tStep<MH>(lq.h_, 1.0), &zero, &zero, nullptr});
+    p.final_pass =
+        detail::make_pass_power(FinalPass<MH, MG>{Df2tStep<MH>(lq.h_, -lq.zeta_), g, &zero, &zero});
+    return p;
+  }
+
+  struct FusedKernels {
+    double (*run)(const StructuredLq&, double, const double*, const double*, const double*, double*,
+                  double*) = nullptr;
+    FusedPowers (*powers)(const StructuredLq&) = nullptr;
+  };
+  template <int MG, int MH>
+  static FusedKernels fused_kernels() {
+    return {&fused_run<MG, MH>, &fused_powers<MG, MH>};
+  }
+  template <int MG>
+  static FusedKernels fused_h(int mh) {
+    switch (mh) {
+      case 1:
+        return fused_kernels<MG, 1>();
+      case 2:
+        return fused_kernels<MG, 2>();
+      case 3:
+        return fused_kernels<MG, 3>();
+      case 4:
+        return fused_kernels<MG, 4>();
+    }
+    return {};
+  }
+  static FusedKernels fused_for(int mg, int mh) {
+    static_assert(kMaxFusedOrder == 4, "the switches below cover orders 1 .. 4");
+    switch (mg) {
+      case 1:
+        return fused_h<1>(mh);
+      case 2:
+        return fused_h<2>(mh);
+      case 3:
+        return fused_h<3>(mh);
+      case 4:
+        return fused_h<4>(mh);
+    }
+    return {};
+  }
+
   Eigen::Index n_;
   bool has_h_;
   double zeta_;
@@ -432,9 +651,18 @@ class StructuredLq final : public LqOperator {
   Polynomials f_;  // F = G H
   BlockPower g_power_, h_power_;
   Factorisation fac_;
+  FusedKernels fused_;  // empty: no fused step for these orders
+  FusedPowers fused_powers_;
 };
 
 }  // namespace
+
+bool detail::structured_kalman_update(const LqOperator& lq, double kappa, const Vector& z,
+                                      const Vector& z_hat, const Vector* u_base, Vector& z_next,
+                                      Vector& u_next, double& energy) {
+  const auto* structured = dynamic_cast<const StructuredLq*>(&lq);
+  return structured && structured->kalman_update(kappa, z, z_hat, u_base, z_next, u_next, energy);
+}
 
 LqOperatorPtr make_structured_lq(const TransferFunction& G, const LqWeights& weights,
                                  Eigen::Index n) {
