@@ -37,6 +37,9 @@
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
+#if defined(__GNUC__) && defined(__x86_64__) && !defined(ILC_NO_AVX)
+#include <immintrin.h>
+#endif
 
 namespace ilc::detail {
 
@@ -119,11 +122,17 @@ struct Lanes<Avx4> {
   static void gather(Avx4& v, const double* p, Eigen::Index stride) {
     v = Avx4{p[0], p[stride], p[2 * stride], p[3 * stride]};
   }
-  static void scatter(const Avx4& v, double* p, Eigen::Index stride) {
-    p[0] = v[0];
-    p[stride] = v[1];
-    p[2 * stride] = v[2];
-    p[3 * stride] = v[3];
+  // Lane by lane from the two halves in registers (element stores of the GNU vector went through
+  // the stack, ~10 % of a fused pass).
+  __attribute__((target("avx"))) static void scatter(const Avx4& v, double* p,
+                                                     Eigen::Index stride) {
+    const __m256d x = reinterpret_cast<const __m256d&>(v);
+    const __m128d lo = _mm256_castpd256_pd128(x);
+    const __m128d hi = _mm256_extractf128_pd(x, 1);
+    _mm_storel_pd(p, lo);
+    _mm_storeh_pd(p + stride, lo);
+    _mm_storel_pd(p + 2 * stride, hi);
+    _mm_storeh_pd(p + 3 * stride, hi);
   }
   static double get(const Avx4& v, int i) { return v[i]; }
   static void make(Avx4& v, const double* x) { v = Avx4{x[0], x[1], x[2], x[3]}; }
