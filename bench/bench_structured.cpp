@@ -37,8 +37,9 @@ void BM_StructuredStep(benchmark::State& state) {
   state.SetComplexityN(n);
 }
 
-// The step's operations one by one (the step also does five vector passes of its own: norms,
-// the innovation, z_hat + correction, du).
+// The step's operations one by one. The step itself (without an applied input) does not call
+// them: it runs three fused block passes with the same arithmetic (src/structured_update.hpp),
+// plus the finiteness checks and the norms of z.
 enum class Op { solve_S, control, model_error_energy, apply_G };
 
 template <Design (*Make)(), Op op>
