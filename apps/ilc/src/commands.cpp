@@ -1093,15 +1093,12 @@ int run_export(const ExportOptions& o, std::ostream& out, std::ostream& err) {
   std::filesystem::create_directories(o.dir, ec);
   if (ec) throw Failure(o.dir.string() + ": cannot create the directory (" + ec.message() + ")");
   const auto names = job.axis_names();
-  // The files are prepared at once (formatted, written and fsync'ed beside their names), then
-  // each is put in place. CSV: one pool of threads formats the row blocks of every file
-  // (prepare_csv_files), so that the cores share the formatting evenly and the writeback of one
-  // file overlaps the formatting of the others; .npy and .mat: one thread per file. The signals
-  // are used where the records hold them, never copied.
+  // The files are prepared at once, each on a thread of its own (formatted, written and
+  // fsync'ed beside its name), so that one file's fsync overlaps the others' formatting; then
+  // each is put in place. The signals are used where the records hold them, never copied.
+  const VectorXd zeros = VectorXd::Zero(job.samples);
   bool any_z = false;
   for (const auto& r : records) any_z = any_z || r.next.z_hat.size() > 0;
-  // The z_hat of an axis that has none: zeros, allocated only when some axis has one.
-  const VectorXd zeros = any_z ? VectorXd::Zero(job.samples) : VectorXd();
   const std::vector<std::pair<std::string, std::function<const VectorXd*(const AxisRecord&)>>>
       signals = {
           {"measured", [](const AxisRecord& r) { return &r.measured; }},
@@ -1111,25 +1108,17 @@ int run_export(const ExportOptions& o, std::ostream& out, std::ostream& err) {
            [&](const AxisRecord& r) { return r.next.z_hat.size() ? &r.next.z_hat : &zeros; }},
       };
   const auto ts = time_step(job);
-  std::vector<fs::path> paths;
-  std::vector<ColumnRefs> columns;
+  std::vector<std::unique_ptr<PreparedOutput>> prepared;
   std::string files;
   for (const auto& [stem, get] : signals) {
     if (stem == "z_hat_next" && !any_z) continue;
     ColumnRefs cols;
     for (const auto& r : records) cols.push_back(get(r));
-    paths.push_back(o.dir / (stem + ext));
-    columns.push_back(std::move(cols));
+    prepared.push_back(
+        std::make_unique<PreparedOutput>(o.dir / (stem + ext), format, names, cols, ts));
     files += (files.empty() ? "" : ", ") + stem + ext;
   }
-  if (format == SignalFormat::csv) {
-    for (auto& file : prepare_csv_files(paths, names, columns, ts)) file->commit();
-  } else {
-    std::vector<std::unique_ptr<PreparedOutput>> prepared;
-    for (std::size_t i = 0; i < paths.size(); ++i)
-      prepared.push_back(std::make_unique<PreparedOutput>(paths[i], format, names, columns[i], ts));
-    for (auto& p : prepared) p->commit();
-  }
+  for (auto& p : prepared) p->commit();
   timer("write the signal files");
   out << "exported trial " << o.iteration << (trial->abandoned ? " (abandoned)" : "") << " to "
       << o.dir.string() << ": " << files << "\n";

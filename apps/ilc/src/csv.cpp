@@ -1,15 +1,11 @@
 #include "csv.hpp"
 
 #include <algorithm>
-#include <atomic>
 #include <cctype>
 #include <charconv>
 #include <cmath>
-#include <condition_variable>
 #include <cstring>
-#include <exception>
 #include <memory>
-#include <mutex>
 #include <thread>
 
 #include "errors.hpp"
@@ -370,27 +366,18 @@ std::vector<Eigen::VectorXd> read_signals(const std::filesystem::path& path,
 
 namespace {
 
-// Rows [from, to) as CSV lines. times, when given, holds the time column's fields already
-// formatted: field t - from at times + (t - from) * ilc::format_value_max, its length at
-// time_sizes[t - from] (the files of an export share one time column).
+// Rows [from, to) as CSV lines.
 void format_rows(std::string& out, const ColumnRefs& columns, std::optional<double> sample_time,
-                 Eigen::Index from, Eigen::Index to, const char* times = nullptr,
-                 const unsigned char* time_sizes = nullptr) {
+                 Eigen::Index from, Eigen::Index to) {
   out.reserve(static_cast<std::size_t>(to - from) * (columns.size() + (sample_time ? 1 : 0)) * 24);
   // One row at a time into a buffer, then appended: the shared formatter (numbers.hpp,
-  // write_number) without a temporary string per value.
+  // ilc::format_value_to) without a temporary string per value.
   std::vector<char> row((columns.size() + 1) * (ilc::format_value_max + 1) + 1);
   for (Eigen::Index t = from; t < to; ++t) {
     char* p = row.data();
     bool first = true;
     if (sample_time) {
-      if (times) {
-        const auto i = static_cast<std::size_t>(t - from);
-        std::memcpy(p, times + i * ilc::format_value_max, ilc::format_value_max);
-        p += time_sizes[i];
-      } else {
-        p = write_number(p, static_cast<double>(t) * *sample_time);
-      }
+      p = write_number(p, static_cast<double>(t) * *sample_time);
       first = false;
     }
     for (const auto& col : columns) {
@@ -418,9 +405,6 @@ std::string header_line(const std::vector<std::string>& axes, std::optional<doub
 /// block, so that a 10^6-row file never needs its whole text in memory (fresh memory costs
 /// page faults on the order of the formatting itself).
 constexpr Eigen::Index stream_block_rows = 1 << 15;
-/// Rows per block of prepare_csv_files, smaller: each thread keeps a buffer per file (4 files,
-/// 2 threads: 8 buffers of ~0.6 MB instead of ~3 MB, less fresh memory, and each in L2).
-constexpr Eigen::Index export_block_rows = 1 << 13;
 
 // The CSV text in order, handed to sink in pieces: in rounds, `threads` workers format
 // consecutive blocks of rows into their own reused buffers, then sink gets the blocks in order.
@@ -495,13 +479,7 @@ std::unique_ptr<AtomicFileWriter> prepare_signals(const std::filesystem::path& p
       stream_npy(axes, columns, sample_time, [&](std::string_view part) { file->write(part); });
       break;
     case SignalFormat::mat:
-      // In pieces, so that the writeback of each (AtomicFileWriter::write) overlaps the copy of
-      // the next.
-      stream_mat(axes, columns, sample_time, [&](std::string_view bytes) {
-        constexpr std::size_t piece = std::size_t{4} << 20;
-        for (std::size_t at = 0; at < bytes.size(); at += piece)
-          file->write(bytes.substr(at, piece));
-      });
+      file->write(format_mat(axes, columns, sample_time));
       break;
     case SignalFormat::csv:
       stream_signals(axes, columns, sample_time, [&](std::string_view part) { file->write(part); });
@@ -509,81 +487,6 @@ std::unique_ptr<AtomicFileWriter> prepare_signals(const std::filesystem::path& p
   }
   file->sync();
   return file;
-}
-
-std::vector<std::unique_ptr<AtomicFileWriter>> prepare_csv_files(
-    const std::vector<std::filesystem::path>& paths, const std::vector<std::string>& axes,
-    const std::vector<ColumnRefs>& columns, std::optional<double> sample_time) {
-  const std::size_t files = paths.size();
-  std::vector<std::unique_ptr<AtomicFileWriter>> out;
-  for (std::size_t f = 0; f < files; ++f) {
-    out.push_back(std::make_unique<AtomicFileWriter>(paths[f]));
-    out.back()->write(header_line(axes, sample_time));
-  }
-  if (files == 0) return out;
-  const Eigen::Index n = columns.front().empty() ? 0 : columns.front().front()->size();
-  const auto blocks = static_cast<std::size_t>((n + export_block_rows - 1) / export_block_rows);
-  // Item b is block b of every file, taken in order, so that every file advances at the pace
-  // of the others and a block's predecessor in its file was taken before it. The time column of
-  // the block is formatted once for all files.
-  std::atomic<std::size_t> next{0};
-  std::mutex mutex;
-  std::condition_variable turn;
-  std::vector<std::size_t> written(files, 0);  // blocks of each file written (under mutex)
-  std::exception_ptr error;                    // the first failure (under mutex)
-  const auto work = [&] {
-    std::vector<std::string> buffers(files);
-    std::vector<char> times;
-    std::vector<unsigned char> time_sizes;
-    for (std::size_t b = next++; b < blocks; b = next++) {
-      const auto from = static_cast<Eigen::Index>(b) * export_block_rows;
-      const Eigen::Index to = std::min(n, from + export_block_rows);
-      try {
-        if (sample_time) {
-          times.resize(static_cast<std::size_t>(to - from) * ilc::format_value_max);
-          time_sizes.resize(static_cast<std::size_t>(to - from));
-          for (Eigen::Index t = from; t < to; ++t) {
-            char* field = times.data() + static_cast<std::size_t>(t - from) * ilc::format_value_max;
-            time_sizes[static_cast<std::size_t>(t - from)] = static_cast<unsigned char>(
-                write_number(field, static_cast<double>(t) * *sample_time) - field);
-          }
-        }
-        for (std::size_t f = 0; f < files; ++f) {
-          buffers[f].clear();
-          format_rows(buffers[f], columns[f], sample_time, from, to,
-                      sample_time ? times.data() : nullptr, time_sizes.data());
-        }
-        for (std::size_t f = 0; f < files; ++f) {
-          {
-            std::unique_lock lock(mutex);
-            turn.wait(lock, [&] { return written[f] == b || error != nullptr; });
-            if (error) return;
-          }
-          // This file's turn is ours alone until written[f] moves on.
-          out[f]->write(buffers[f]);
-          if (b + 1 == blocks) out[f]->sync();
-          const std::lock_guard lock(mutex);
-          ++written[f];
-          turn.notify_all();
-        }
-      } catch (...) {
-        const std::lock_guard lock(mutex);
-        if (!error) error = std::current_exception();
-        turn.notify_all();
-        return;
-      }
-    }
-  };
-  const auto threads = static_cast<unsigned>(
-      std::min<std::size_t>(worker_count(n), std::max<std::size_t>(blocks, 1)));
-  std::vector<std::thread> pool;
-  for (unsigned t = 1; t < threads; ++t) pool.emplace_back(work);
-  work();
-  for (auto& th : pool) th.join();
-  if (error) std::rethrow_exception(error);
-  if (blocks == 0)
-    for (auto& file : out) file->sync();
-  return out;
 }
 
 }  // namespace ilc::app

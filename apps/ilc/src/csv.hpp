@@ -44,9 +44,9 @@ inline constexpr std::size_t max_field_bytes = 128;
 /// (n + 1) rows of (axes + 1) fields of max_field_bytes. Reading stops there.
 std::size_t signal_file_bound(const std::vector<std::string>& axes, Eigen::Index n);
 
-/// Reads and parses a signal file (CSV, or .npy / .mat by signal_format), at most
-/// signal_file_bound(axes, n) bytes of it (a larger file, `/dev/zero` or an endless FIFO is an
-/// InputError); devices and FIFOs are read, never mapped.
+/// Reads and parses a signal file (CSV, or .npy / .mat by signal_format), at most signal_file_bound(axes, n) bytes of it (a larger
+/// file, `/dev/zero` or an endless FIFO is an InputError); devices and FIFOs are read, never
+/// mapped.
 std::vector<Eigen::VectorXd> read_signals(const std::filesystem::path& path,
                                           const std::vector<std::string>& axes, Eigen::Index n,
                                           bool all_required = true);
@@ -84,14 +84,6 @@ std::unique_ptr<AtomicFileWriter> prepare_signals(const std::filesystem::path& p
                                                   const std::vector<std::string>& axes,
                                                   const ColumnRefs& columns,
                                                   std::optional<double> sample_time);
-/// prepare_signals of several CSV files of the same length at once (`ilc export`): the rows of
-/// all of them are formatted in blocks by one pool of threads (as many as cores, at most 8) that
-/// share every file's work evenly, each file gets its blocks in order (the bytes of
-/// prepare_signals), and each is fsync'ed by the thread that wrote its last block while the
-/// others go on. Returns the writers, to commit; on a failure none is in place.
-std::vector<std::unique_ptr<AtomicFileWriter>> prepare_csv_files(
-    const std::vector<std::filesystem::path>& paths, const std::vector<std::string>& axes,
-    const std::vector<ColumnRefs>& columns, std::optional<double> sample_time);
 /// prepare_signals for an --out file, in the format of the name given (as write_signals).
 std::unique_ptr<AtomicFileWriter> prepare_signals(const OutputFile& out,
                                                   const std::vector<std::string>& axes,

@@ -8,7 +8,6 @@
 
 #include <cmath>
 #include <cstring>
-#include <functional>
 #include <memory>
 #include <mutex>
 
@@ -246,17 +245,16 @@ std::string format_mat(const std::vector<std::string>& axes,
   return format_mat(axes, column_refs(columns), sample_time);
 }
 
-void stream_mat(const std::vector<std::string>& axes, const ColumnRefs& columns,
-                std::optional<double> sample_time,
-                const std::function<void(std::string_view)>& sink) {
+std::string format_mat(const std::vector<std::string>& axes, const ColumnRefs& columns,
+                       std::optional<double> sample_time) {
   install_log();
   for (const auto& a : axes)
     if (!is_identifier(a) || a == "time")
       throw InputError("axis name '" + escape_for_message(a) +
                        "' cannot be a MAT-file variable name, expected a letter followed by "
                        "letters, digits or '_' (at most 63)");
-  // libmatio writes by path: an anonymous memory file, whose bytes are then handed to sink
-  // where they are (mapped, never copied into a string of their own).
+  // libmatio writes by path: an anonymous memory file, whose bytes are then written atomically
+  // like every other output.
   const int fd = ::memfd_create("ilc-mat", MFD_CLOEXEC);
   if (fd < 0) throw Failure(std::string("memfd_create failed: ") + std::strerror(errno));
   struct FdCloser {
@@ -287,24 +285,15 @@ void stream_mat(const std::vector<std::string>& axes, const ColumnRefs& columns,
   }
   struct stat st {};
   if (::fstat(fd, &st) != 0) throw Failure(std::string("fstat failed: ") + std::strerror(errno));
-  const auto size = static_cast<std::size_t>(st.st_size);
-  if (size == 0) return sink(std::string_view());
-  // The memory file's own pages, mapped at once (MAP_POPULATE: no fault per page).
-  void* map = ::mmap(nullptr, size, PROT_READ, MAP_SHARED | MAP_POPULATE, fd, 0);
-  if (map == MAP_FAILED)
-    throw Failure(std::string("mapping the MAT-file failed: ") + std::strerror(errno));
-  struct Unmapper {
-    void* map;
-    std::size_t size;
-    ~Unmapper() { ::munmap(map, size); }
-  } unmapper{map, size};
-  sink(std::string_view(static_cast<const char*>(map), size));
-}
-
-std::string format_mat(const std::vector<std::string>& axes, const ColumnRefs& columns,
-                       std::optional<double> sample_time) {
-  std::string bytes;
-  stream_mat(axes, columns, sample_time, [&](std::string_view part) { bytes = part; });
+  std::string bytes(static_cast<std::size_t>(st.st_size), '\0');
+  std::size_t done = 0;
+  while (done < bytes.size()) {
+    const ssize_t r =
+        ::pread(fd, bytes.data() + done, bytes.size() - done, static_cast<off_t>(done));
+    if (r <= 0)
+      throw Failure(std::string("reading back the MAT-file failed: ") + std::strerror(errno));
+    done += static_cast<std::size_t>(r);
+  }
   return bytes;
 }
 

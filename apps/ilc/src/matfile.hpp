@@ -11,10 +11,8 @@
 
 #include <Eigen/Core>
 #include <filesystem>
-#include <functional>
 #include <optional>
 #include <string>
-#include <string_view>
 #include <vector>
 
 #include "signals.hpp"
@@ -41,11 +39,5 @@ std::string format_mat(const std::vector<std::string>& axes,
                        std::optional<double> sample_time = std::nullopt);
 std::string format_mat(const std::vector<std::string>& axes, const ColumnRefs& columns,
                        std::optional<double> sample_time = std::nullopt);
-/// format_mat's bytes handed to sink (once, as one view, valid during the call) where libmatio
-/// wrote them, without a copy of their own: a writer needs no second 8 n (axes + 1) bytes.
-/// @throws as format_mat.
-void stream_mat(const std::vector<std::string>& axes, const ColumnRefs& columns,
-                std::optional<double> sample_time,
-                const std::function<void(std::string_view)>& sink);
 
 }  // namespace ilc::app

@@ -4,16 +4,13 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <limits>
 #include <random>
-#include <string_view>
 #include <thread>
 
 #include "csv.hpp"
@@ -96,46 +93,6 @@ TEST(Csv, WriterFormatsEveryValueAsTheOneFormatterAndShortest) {
   }
   char buf[ilc::format_value_max];
   EXPECT_EQ(std::string(buf, write_number(buf, -2.2250738585072014e-308)).size(), 24u);
-}
-
-// prepare_csv_files (the export's writer: one pool of threads over the row blocks of every file,
-// the time column formatted once per block) writes each file with the bytes of format_signals
-// (the streamed writer of one file, block by block) on sizes around its block of 2^13 rows and
-// above the size that takes more than one thread, with and without the time column; and a
-// failure leaves no file.
-TEST(Csv, ExportWriterGivesEachFileTheBytesOfTheOneFileWriter) {
-  ilc::test::ScratchDir dir;
-  std::mt19937_64 rng(5);
-  std::normal_distribution<double> normal(0.0, 3.0);
-  for (const Eigen::Index n : {Eigen::Index{0}, Eigen::Index{1}, Eigen::Index{8192},
-                               Eigen::Index{8193}, Eigen::Index{100001}}) {
-    for (const bool timed : {false, true}) {
-      std::vector<std::vector<Eigen::VectorXd>> signals(3, std::vector<Eigen::VectorXd>(2));
-      std::vector<ColumnRefs> refs;
-      std::vector<std::filesystem::path> paths;
-      for (std::size_t f = 0; f < signals.size(); ++f) {
-        for (auto& c : signals[f]) {
-          c.resize(n);
-          for (Eigen::Index i = 0; i < n; ++i) c[i] = normal(rng);
-        }
-        refs.push_back(column_refs(signals[f]));
-        std::string name = std::to_string(f);  // (not "f" + ...: GCC 12's -Wrestrict misfires)
-        name += ".csv";
-        paths.push_back(dir / name);
-      }
-      const std::optional<double> ts = timed ? std::optional<double>(0.001) : std::nullopt;
-      for (auto& file : prepare_csv_files(paths, {"a", "b"}, refs, ts)) file->commit();
-      for (std::size_t f = 0; f < signals.size(); ++f)
-        EXPECT_TRUE(read_file(paths[f], std::size_t{1} << 30) ==
-                    format_signals({"a", "b"}, signals[f], ts))
-            << "n " << n << ", file " << f << (timed ? ", time column" : "");
-    }
-  }
-  const std::vector<Eigen::VectorXd> one(1, Eigen::VectorXd::Ones(5));
-  EXPECT_THROW(prepare_csv_files({dir / "x.csv", dir / "missing" / "y.csv"}, {"a"},
-                                 {column_refs(one), column_refs(one)}, std::nullopt),
-               Failure);
-  EXPECT_FALSE(std::filesystem::exists(dir / "x.csv"));
 }
 
 TEST(Csv, TimeColumnCrlfBomSpacesAndPlusAreAccepted) {
