@@ -142,6 +142,23 @@ double kkt_residual(const Vector& ux, const Vector& nu, double L, const Vector& 
   return (ux - c).lpNorm<Eigen::Infinity>() / std::max(size, floor);
 }
 
+/// The active sets of the semismooth Newton step (c = L, as in the residual): the samples where
+/// u + L nu leaves [lo, hi], in `set`, with the bound they are held at in `bound`.
+void active_set(const Vector& ux, const Vector& nu, double L, const Vector& lo, const Vector& hi,
+                std::vector<Eigen::Index>& set, Vector& bound) {
+  set.clear();
+  for (Eigen::Index t = 0; t < ux.size(); ++t) {
+    const double v = ux[t] + L * nu[t];
+    if (v > hi[t]) {
+      set.push_back(t);
+      bound[t] = hi[t];
+    } else if (v < lo[t]) {
+      set.push_back(t);
+      bound[t] = lo[t];
+    }
+  }
+}
+
 }  // namespace
 
 double BoxConstrainedLq::estimate_Q_inv_norm(long& products) const {
@@ -345,19 +362,8 @@ double BoxConstrainedLq::active_set_polish(const Vector& u0, const Vector& lo, c
       offset ? (u + *offset).lpNorm<Eigen::Infinity>() : u.lpNorm<Eigen::Infinity>(), floor);
   std::vector<Eigen::Index> set, previous;
   for (int outer = 0; outer < 30 && iterations < options_.max_iterations; ++outer) {
-    // The active sets of the semismooth Newton step (c = L, as in the residual).
-    set.clear();
     Vector bound(n);
-    for (Eigen::Index t = 0; t < n; ++t) {
-      const double v = ux[t] + L * nu[t];
-      if (v > hi[t]) {
-        set.push_back(t);
-        bound[t] = hi[t];
-      } else if (v < lo[t]) {
-        set.push_back(t);
-        bound[t] = lo[t];
-      }
-    }
+    active_set(ux, nu, L, lo, hi, set, bound);
     const auto m = static_cast<Eigen::Index>(set.size());
     if (set == previous && outer > 0) {
       // Same active set: CG did not reach the tolerance on it; nothing more to gain here.
@@ -548,18 +554,8 @@ double BoxConstrainedLq::polish_exact(const Vector& v0, const Vector& lo, const 
       offset ? (u + *offset).lpNorm<Eigen::Infinity>() : u.lpNorm<Eigen::Infinity>(), floor);
   std::vector<Eigen::Index> set, previous;
   for (int outer = 0; outer < 30 && iterations < options_.max_iterations; ++outer) {
-    set.clear();
     Vector bound(n);
-    for (Eigen::Index t = 0; t < n; ++t) {
-      const double v = ux[t] + L * nu[t];
-      if (v > hi[t]) {
-        set.push_back(t);
-        bound[t] = hi[t];
-      } else if (v < lo[t]) {
-        set.push_back(t);
-        bound[t] = lo[t];
-      }
-    }
+    active_set(ux, nu, L, lo, hi, set, bound);
     if (set == previous && outer > 0) break;
     previous = set;
     const auto m = static_cast<Eigen::Index>(set.size());
