@@ -824,11 +824,20 @@ int run_update(const UpdateOptions& o, std::ostream& out, std::ostream& err) {
     // disk while the state is loaded and the learning step runs, instead of in the commit.
     store.record_measured(in.measured);
     timer("store writes (measured)");
+    // The state's rows now, each axis's signals just before it learns: at n = 10^6 they are
+    // 24 MB an axis, read into the memory that the axis before it gave back.
     std::vector<AxisRecord> current;
-    if (last) current = store.load(last->trial, static_cast<int>(axes), false);
-    timer("load state");
+    if (last) current = store.load_rows(last->trial, static_cast<int>(axes));
+    auto load_state = [&](std::size_t a) {
+      if (last && current[a].state_pending)
+        store.load_state(*last, static_cast<int>(a), current[a]);
+    };
+    if (o.applied && last) {
+      for (std::size_t a = 0; a < axes; ++a) load_state(a);
+      check_adjoint_applied(*o.applied, job, *last, current, in.applied);
+    }
+    timer("load state (the rows; the signals of each axis as it is learned)");
     const std::vector<std::optional<double>> watch = model_free_watch(store, axes, last, current);
-    if (o.applied && last) check_adjoint_applied(*o.applied, job, *last, current, in.applied);
 
     std::vector<AxisOutcome> outcomes(axes);
     const std::string measured_name = o.measured.string();
@@ -847,12 +856,20 @@ int run_update(const UpdateOptions& o, std::ostream& out, std::ostream& err) {
       AxisRecord& r = outcomes[b].record;
       if (last && (!o.applied || bitwise_equal(r.applied, current[b].output)))
         r.applied_from = last->trial;
-      if (now) store.record_signals(b, r);
+      if (!now) return;
+      store.record_signals(b, r);
+      // Written: their memory goes to the axes learned next (record() needs only the output
+      // and the scalars of an axis written ahead).
+      r.measured = VectorXd();
+      r.applied = VectorXd();
+      r.next.u = VectorXd();
+      r.next.z_hat = VectorXd();
     };
     ilc::AxisWorkspace workspace;
     for (std::size_t a = 0; a < axes; ++a) {
       if (const auto g = job.group_of(a)) {  // a group is learned when its first axis is met
         if (a == first_axis(job.groups[*g])) {
+          for (const int b : job.groups[*g].axes) load_state(static_cast<std::size_t>(b));
           learn_group(job, job.groups[*g], last ? &current : nullptr, in.measured,
                       o.applied ? &in.applied : nullptr, opened.references, measured_name,
                       timer.on(), last && !o.applied, outcomes);
@@ -861,6 +878,7 @@ int run_update(const UpdateOptions& o, std::ostream& out, std::ostream& err) {
         }
         continue;
       }
+      load_state(a);
       outcomes[a] =
           learn_axis(job, job.axes[a], last ? &current[a] : nullptr, std::move(in.measured[a]),
                      o.applied ? &in.applied[a] : nullptr, opened.references[a], measured_name,

@@ -917,6 +917,43 @@ Eigen::VectorXd Store::output_of(std::int64_t trial, int axis, const TrialInfo& 
 }
 
 std::vector<AxisRecord> Store::load(std::int64_t trial, int axes, bool signals) {
+  std::vector<AxisRecord> out = load_rows(trial, axes);
+  const TrialInfo info = verified_trial(trial);
+  const auto n_bytes = static_cast<std::size_t>(samples_) * 8;
+  for (std::size_t a = 0; a < out.size(); ++a) {
+    AxisRecord& r = out[a];
+    const int axis = static_cast<int>(a);
+    load_state(info, axis, r);
+    if (signals) {
+      r.measured = signal(info, axis, "measured", n_bytes, false);
+      r.applied = r.applied_from ? output_of(r.applied_from, axis, info)
+                                 : signal(info, axis, "applied", n_bytes, false);
+    }
+  }
+  return out;
+}
+
+void Store::load_state(const TrialInfo& info, int axis, AxisRecord& r) {
+  if (!r.state_pending)
+    throw Failure(path_ + ": " + where(info, axis) + ": its learning state is loaded already");
+  const auto n_bytes = static_cast<std::size_t>(samples_) * 8;
+  r.next.u = signal(info, axis, "u", n_bytes, false);
+  r.next.z_hat = signal(info, axis, "z_hat", n_bytes, true);
+  if (r.pending_P_rows > 0) {
+    const auto P_rows = static_cast<Eigen::Index>(r.pending_P_rows);
+    Eigen::VectorXd flat =
+        signal(info, axis, "P", n_bytes * static_cast<std::size_t>(P_rows), false);
+    r.next.P = Eigen::Map<Eigen::MatrixXd>(flat.data(), P_rows, P_rows);
+  }
+  if (r.pending_waits) {
+    r.next.nominal_u = signal(info, axis, "nominal_u", n_bytes, false);
+    r.next.nominal_z = signal(info, axis, "nominal_z", n_bytes, false);
+  }
+  r.output = r.clipped ? signal(info, axis, "output", n_bytes, false) : r.next.u;
+  r.state_pending = false;
+}
+
+std::vector<AxisRecord> Store::load_rows(std::int64_t trial, int axes) {
   const TrialInfo info = verified_trial(trial);
   if (info.pruned)
     throw InputError(path_ + ": " + where(info, -1) +
@@ -924,7 +961,6 @@ std::vector<AxisRecord> Store::load(std::int64_t trial, int axes, bool signals) 
                      "are kept (see 'ilc history')");
   if (axes != axes_)
     damaged("it has " + std::to_string(axes_) + " axes, the job " + std::to_string(axes));
-  const auto n_bytes = static_cast<std::size_t>(samples_) * 8;
   std::vector<AxisRecord> out(static_cast<std::size_t>(axes));
   std::vector<bool> seen(static_cast<std::size_t>(axes), false);
   auto st = db_.prepare(AxisRow::columns(version_) + "WHERE trial = ? ORDER BY axis");
@@ -962,25 +998,10 @@ std::vector<AxisRecord> Store::load(std::int64_t trial, int axes, bool signals) 
     r.growth = static_cast<int>(row.growth);
     r.next.iteration = static_cast<long>(row.next_iteration);
     r.next.p = row.next_p;
-    r.next.u = signal(info, axis, "u", n_bytes, false);
-    r.next.z_hat = signal(info, axis, "z_hat", n_bytes, true);
-    if (row.next_P_rows > 0) {
-      const auto P_rows = static_cast<Eigen::Index>(row.next_P_rows);
-      Eigen::VectorXd flat =
-          signal(info, axis, "P", n_bytes * static_cast<std::size_t>(P_rows), false);
-      r.next.P = Eigen::Map<Eigen::MatrixXd>(flat.data(), P_rows, P_rows);
-    }
-    if (row.next_waits) {
-      r.next.nominal_u = signal(info, axis, "nominal_u", n_bytes, false);
-      r.next.nominal_z = signal(info, axis, "nominal_z", n_bytes, false);
-    }
-    r.output = r.clipped ? signal(info, axis, "output", n_bytes, false) : r.next.u;
     r.applied_from = row.applied_from;
-    if (signals) {
-      r.measured = signal(info, axis, "measured", n_bytes, false);
-      r.applied = row.applied_from ? output_of(row.applied_from, axis, info)
-                                   : signal(info, axis, "applied", n_bytes, false);
-    }
+    r.state_pending = true;
+    r.pending_P_rows = row.next_P_rows;
+    r.pending_waits = row.next_waits != 0;
   }
   for (std::size_t a = 0; a < seen.size(); ++a)
     if (!seen[a]) damaged(where(info, static_cast<int>(a)) + ": its learning state is missing");
@@ -1010,7 +1031,7 @@ void Store::record_signals(std::size_t axis, const AxisRecord& r) {
   if (axis >= static_cast<std::size_t>(axes_))
     throw Failure(path_ + ": cannot record the signals of axis " + std::to_string(axis) +
                   ", the store has " + std::to_string(axes_) + "; nothing recorded");
-  check_record(axis, r);
+  check_record(axis, r, true);
   if (r.applied_from != 0 && (r.applied_from < 0 || r.applied_from >= measured_trial_))
     throw Failure(path_ + ": axis " + escape_for_message(axis_names_[axis]) +
                   ": the applied input refers to trial record " + std::to_string(r.applied_from) +
@@ -1024,7 +1045,7 @@ void Store::record_signals(std::size_t axis, const AxisRecord& r) {
 
 // Everything is checked before the first row is written: SQLite would store NaN as NULL and a
 // wrong length would be read back as damage.
-void Store::check_record(std::size_t i, const AxisRecord& r) const {
+void Store::check_record(std::size_t i, const AxisRecord& r, bool signals) const {
   auto refuse = [&](const std::string& what) {
     throw Failure(path_ + ": axis " + escape_for_message(axis_names_[i]) + ": " + what +
                   "; nothing recorded");
@@ -1038,6 +1059,7 @@ void Store::check_record(std::size_t i, const AxisRecord& r) const {
         {"the next p", r.next.p},
         {"the solver residual", r.report.solver_residual}})
     if (v && std::isnan(*v)) refuse(std::string(name) + " is NaN, expected a number");
+  if (!signals) return;
   // The applied input is not needed (and may be left empty) when it is kept by reference.
   for (const auto& [name, v] :
        {std::pair<const char*, const Eigen::VectorXd*>{"measured", &r.measured},
@@ -1070,7 +1092,9 @@ std::int64_t Store::record(long iteration, std::uint64_t measured_hash, bool for
     throw Failure(path_ + ": cannot record " + std::to_string(axes.size()) +
                   " axes, the store has " + std::to_string(axes_) + "; nothing recorded");
   for (std::size_t i = 0; i < axes.size(); ++i) {
-    check_record(i, axes[i]);
+    // The signals of an axis written ahead were checked by record_signals() and may be given
+    // back by now; only its scalars are checked again.
+    check_record(i, axes[i], !written_ahead(i));
     // Signals written ahead by record_signals() hold the applied input as this record does.
     if (written_ahead(i) && applied_written_[i] != axes[i].applied_from)
       throw Failure(path_ + ": axis " + escape_for_message(axis_names_[i]) +
@@ -1172,7 +1196,7 @@ std::int64_t Store::record(long iteration, std::uint64_t measured_hash, bool for
     st.run();
     if (!measured_written) {
       put_signal(t.trial, axis, "measured", r.measured);
-    } else {
+    } else if (r.measured.size() != 0) {  // given back once written ahead
       assert(std::endian::native == std::endian::big ||
              Digest("signals")
                      .integer(t.trial)

@@ -37,7 +37,12 @@ struct AxisRecord {
   Eigen::VectorXd output;  ///< u_{k+1} as written (clipped); equals next.u when !clipped
   bool clipped = false;
   bool diverging = false;  ///< the watchdog fired on this trial
-  int growth = 0;          ///< consecutive trials up to k in which |z|_2 grew
+  /// Set by Store::load_rows(): the learning state's signals are not read yet; the stored
+  /// state's P has this many rows and a waiting state's nominal signals exist (waits).
+  bool state_pending = false;
+  std::int64_t pending_P_rows = 0;
+  bool pending_waits = false;
+  int growth = 0;  ///< consecutive trials up to k in which |z|_2 grew
 };
 
 struct TrialInfo {
@@ -137,6 +142,16 @@ class Store {
   /// input stored by reference is read from the trial it refers to. Throws InputError for a
   /// pruned trial.
   std::vector<AxisRecord> load(std::int64_t trial, int axes, bool signals);
+  /// As load(trial, axes, false), but without the learning state's signals either: each
+  /// record holds its scalars (and state_pending), and load_state() reads the signals of one
+  /// axis when it is needed. An update reads an axis's 24 MB (at n = 10^6) just before it
+  /// learns it, into the memory the axis before it gave back, instead of 24 MB per axis up
+  /// front.
+  std::vector<AxisRecord> load_rows(std::int64_t trial, int axes);
+  /// Reads next.u, next.z_hat, next.P, a waiting state's nominal_u and nominal_z and the
+  /// output of axis `axis` of record `r` of trial `t`, given by load_rows(); clears
+  /// state_pending. Throws as load() does for a damaged signal.
+  void load_state(const TrialInfo& t, int axis, AxisRecord& r);
   /// Writes the measured signals y_k (one per axis, in job order) of the trial that the next
   /// record() of this transaction appends, inside begin() / commit(). Called before the
   /// learning step, their bytes go to the disk while it runs, so that the commit's fsync has
@@ -149,8 +164,9 @@ class Store {
   /// nominal_z) of the trial that the next record() appends, after record_measured() and as
   /// soon as that axis is learned: their bytes go to the disk while the next axes learn.
   /// record() then writes the axis's row but not these signals again; its record must hold the
-  /// same signals and the same applied_from (checked). Throws Failure (nothing written) as
-  /// record() does for a value that cannot be stored.
+  /// same applied_from (checked), and its measured, applied, next.u and next.z_hat may be
+  /// given back (empty) once they are written: the next axes reuse their memory. Throws
+  /// Failure (nothing written) as record() does for a value that cannot be stored.
   void record_signals(std::size_t axis, const AxisRecord& r);
   /// Appends trial `iteration` with one record per axis; returns its sequence number. Throws
   /// Failure (nothing recorded) when a value cannot be stored exactly (NaN, a signal of the
@@ -221,8 +237,9 @@ class Store {
   bool written_ahead(std::size_t axis) const {
     return axis < signals_written_.size() && signals_written_[axis];
   }
-  /// Throws Failure "...; nothing recorded" when record `r` of axis i cannot be stored exactly.
-  void check_record(std::size_t i, const AxisRecord& r) const;
+  /// Throws Failure "...; nothing recorded" when record `r` of axis i cannot be stored exactly:
+  /// its scalars, and with `signals` the lengths of its signals.
+  void check_record(std::size_t i, const AxisRecord& r, bool signals) const;
   /// Every signal of an axis's record but the measured one.
   void put_axis_signals(std::int64_t trial, int axis, const AxisRecord& r);
   /// The record number the next record() appends (max + 1, under the transaction's lock).
