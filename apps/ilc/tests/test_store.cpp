@@ -661,6 +661,13 @@ TEST(StoreWriteAhead, SignalsWrittenAheadReadBackAsRecordWritesThem) {
       store.record_measured(measured);
       store.record_signals(0, recs[0]);  // joint1 and joint3 written ahead, joint2 by record()
       store.record_signals(2, recs[2]);
+      // As an update does: the signals written ahead are given back before record().
+      for (const std::size_t a : {0u, 2u}) {
+        recs[a].measured = Eigen::VectorXd();
+        recs[a].applied = Eigen::VectorXd();
+        recs[a].next.u = Eigen::VectorXd();
+        recs[a].next.z_hat = Eigen::VectorXd();
+      }
     }
     const auto trial = store.record(last->iteration + 1, app::hash_signals(measured), true, recs);
     store.commit();
@@ -679,6 +686,40 @@ TEST(StoreWriteAhead, SignalsWrittenAheadReadBackAsRecordWritesThem) {
     EXPECT_EQ(x.applied_from, y.applied_from) << a;
     EXPECT_EQ(x.clipped, y.clipped) << a;
     EXPECT_EQ(x.report.norm_2, y.report.norm_2) << a;
+  }
+}
+
+// An update reads the rows first and each axis's state signals just before it learns it: the
+// same records as load(), bit for bit, and a state is read once.
+TEST(StoreLoad, RowsThenEachAxisStateAreTheRecordsLoadGives) {
+  ShmDir dir;
+  make_store(dir, 3);
+  app::Store store(dir / "s.db");
+  const auto last = store.last_active_trial();
+  ASSERT_TRUE(last);
+  const auto whole = store.load(last->trial, store.axes(), false);
+  auto rows = store.load_rows(last->trial, store.axes());
+  ASSERT_EQ(rows.size(), whole.size());
+  for (std::size_t a = 0; a < rows.size(); ++a) {
+    EXPECT_TRUE(rows[a].state_pending) << a;
+    EXPECT_EQ(rows[a].next.u.size(), 0) << a << ": no signal is read with the rows";
+    store.load_state(*last, static_cast<int>(a), rows[a]);
+    EXPECT_FALSE(rows[a].state_pending) << a;
+    EXPECT_TRUE(bit_equal(rows[a].next.u, whole[a].next.u)) << a;
+    EXPECT_TRUE(bit_equal(rows[a].next.z_hat, whole[a].next.z_hat)) << a;
+    EXPECT_TRUE(bit_equal(rows[a].output, whole[a].output)) << a;
+    EXPECT_EQ(rows[a].next.p, whole[a].next.p) << a;
+    EXPECT_EQ(rows[a].next.iteration, whole[a].next.iteration) << a;
+    EXPECT_EQ(rows[a].clipped, whole[a].clipped) << a;
+    EXPECT_EQ(rows[a].report.norm_2, whole[a].report.norm_2) << a;
+    EXPECT_EQ(rows[a].applied_from, whole[a].applied_from) << a;
+  }
+  try {
+    store.load_state(*last, 0, rows[0]);
+    ADD_FAILURE() << "a second load_state() must refuse";
+  } catch (const app::Failure& e) {
+    EXPECT_NE(std::string(e.what()).find("its learning state is loaded already"), std::string::npos)
+        << e.what();
   }
 }
 
