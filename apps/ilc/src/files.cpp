@@ -297,8 +297,10 @@ StoreLock::StoreLock(const std::filesystem::path& store, std::ostream& err) {
     const auto v = parse_number(env);
     if (v && std::isfinite(*v) && *v >= 0.0) timeout = *v;
   }
-  err << "ilc: note: waiting for " << escape_for_message(store.string()) << ": another process ("
-      << holder() << ") is changing it\n";
+  // One write: std::cerr writes each << on its own, and a reader of the log (a test polling
+  // it) could see half the line.
+  err << ("ilc: note: waiting for " + escape_for_message(store.string()) + ": another process (" +
+          holder() + ") is changing it\n");
   err.flush();
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout);
   for (;;) {

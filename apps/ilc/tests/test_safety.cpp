@@ -251,9 +251,9 @@ TEST(Lock, AnUpdateWaitsForTheHolderSaysSoAndThenRuns) {
   HeldLock held(dir / "s.db.lock");
   Started update({"update", "--store", "s.db", "--measured", "y2.csv", "--out", "u.csv"},
                  dir.path(), "u");
-  // It says that it waits, and for whom.
+  // It says that it waits, and for whom (the whole line: it may be read while it is written).
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
-  while (update.err_so_far().find("waiting") == std::string::npos &&
+  while (update.err_so_far().find("is changing it\n") == std::string::npos &&
          std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   const std::string waiting = update.err_so_far();
