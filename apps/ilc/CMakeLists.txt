@@ -9,12 +9,35 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 # libmatio (Debian's libmatio-dev, with HDF5 for v7.3) for .mat signal files.
 pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET matio)
+# The ilc executable links libmatio and HDF5 from their static archives, which Debian ships in
+# the same packages: the shared libhdf5 brings libcurl, GnuTLS, Kerberos and LDAP, 33 more
+# libraries whose loading cost every ilc command ~15 ms on the development machine (a program
+# that only links libmatio: 15 ms of CPU and 588 page faults, against 1.5 ms and 49), where the
+# archives need only zlib and libaec. The archives are not position independent, so whatever
+# is a shared object (the Python module) or needs matio itself (the tests) links the shared
+# libraries; a target chooses the archives with the property ILC_STATIC_MATIO.
+option(ILC_STATIC_MATIO "Link the ilc executable with libmatio.a and libhdf5.a when they exist" ON)
+find_library(ILC_MATIO_ARCHIVE NAMES libmatio.a HINTS ${MATIO_LIBRARY_DIRS})
+find_library(ILC_HDF5_ARCHIVE NAMES libhdf5.a libhdf5_serial.a HINTS ${MATIO_LIBRARY_DIRS})
+find_library(ILC_SZ_LIBRARY NAMES sz)
+find_package(ZLIB)
+add_library(ilc_matio_archives INTERFACE)
+if(ILC_STATIC_MATIO AND ILC_MATIO_ARCHIVE AND ILC_HDF5_ARCHIVE AND ILC_SZ_LIBRARY AND ZLIB_FOUND)
+  target_link_libraries(ilc_matio_archives INTERFACE ${ILC_MATIO_ARCHIVE} ${ILC_HDF5_ARCHIVE} ZLIB::ZLIB
+                        ${ILC_SZ_LIBRARY} m ${CMAKE_DL_LIBS} Threads::Threads)
+  message(STATUS "ilc: the executable links ${ILC_MATIO_ARCHIVE} and ${ILC_HDF5_ARCHIVE}")
+else()
+  target_link_libraries(ilc_matio_archives INTERFACE PkgConfig::MATIO)
+  message(STATUS "ilc: the executable links the shared libmatio (no static archives found)")
+endif()
+set(ILC_MATIO_LINK "$<IF:$<BOOL:$<TARGET_PROPERTY:ILC_STATIC_MATIO>>,ilc_matio_archives,PkgConfig::MATIO>")
 
 # The sources without crash points, compiled once for both builds of the tool.
 add_library(ilc_app_objects OBJECT src/csv.cpp src/job.cpp src/matfile.cpp src/npy.cpp src/numbers.cpp
             src/sqlite.cpp src/store.cpp src/workflow.cpp)
 target_include_directories(ilc_app_objects PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(ilc_app_objects PUBLIC ilc::ilc yaml-cpp SQLite::SQLite3 Threads::Threads PkgConfig::XXHASH PkgConfig::MATIO CLI11::CLI11 PRIVATE ilc_warnings)
+target_link_libraries(ilc_app_objects PUBLIC ilc::ilc yaml-cpp SQLite::SQLite3 Threads::Threads PkgConfig::XXHASH ${ILC_MATIO_LINK} CLI11::CLI11 PRIVATE ilc_warnings)
+target_include_directories(ilc_app_objects PRIVATE $<TARGET_PROPERTY:PkgConfig::MATIO,INTERFACE_INCLUDE_DIRECTORIES>)
 target_compile_definitions(ilc_app_objects PUBLIC ILC_APP_VERSION="${PROJECT_VERSION}")
 
 # Where `ilc experiment` looks in the build tree (only when the running ilc is the one built
@@ -38,6 +61,7 @@ set_source_files_properties(src/workflow.cpp PROPERTIES COMPILE_DEFINITIONS
 add_executable(ilc_cli main.cpp)
 set_target_properties(ilc_cli PROPERTIES OUTPUT_NAME ilc)
 target_link_libraries(ilc_cli PRIVATE ilc_app CLI11::CLI11 ilc_warnings)
+set_target_properties(ilc_cli PROPERTIES ILC_STATIC_MATIO ON)
 if(ILC_INSTALL)
   # The tool and the script its `plot` runs (component `tool`: cmake --install B --component tool).
   install(TARGETS ilc_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT tool)
@@ -55,5 +79,6 @@ if(ILC_BUILD_TESTS)
   set_target_properties(ilc_cli_faults PROPERTIES OUTPUT_NAME ilc-with-faults RUNTIME_OUTPUT_DIRECTORY
                         ${CMAKE_CURRENT_BINARY_DIR}/faults)
   target_link_libraries(ilc_cli_faults PRIVATE ilc_app_faults CLI11::CLI11 ilc_warnings)
+  set_target_properties(ilc_cli_faults PROPERTIES ILC_STATIC_MATIO ON)
   add_subdirectory(tests)
 endif()
