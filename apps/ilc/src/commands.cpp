@@ -832,12 +832,12 @@ int run_update(const UpdateOptions& o, std::ostream& out, std::ostream& err) {
       if (last && current[a].state_pending)
         store.load_state(*last, static_cast<int>(a), current[a]);
     };
-    if (o.applied && last) {
+    const std::vector<std::optional<double>> watch = model_free_watch(store, axes, last, current);
+    if (o.applied && last) {  // checked against every axis's state before any axis learns
       for (std::size_t a = 0; a < axes; ++a) load_state(a);
       check_adjoint_applied(*o.applied, job, *last, current, in.applied);
     }
     timer("load state (the rows; the signals of each axis as it is learned)");
-    const std::vector<std::optional<double>> watch = model_free_watch(store, axes, last, current);
 
     std::vector<AxisOutcome> outcomes(axes);
     const std::string measured_name = o.measured.string();
