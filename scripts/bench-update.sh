@@ -6,7 +6,11 @@
 # each command (/usr/bin/time) and the store bytes each trial adds. Generates its own job and
 # data in a scratch directory.
 #
-#   scripts/bench-update.sh [N=1000000] [AXES=3] [ILC=build/apps/ilc/ilc]
+#   scripts/bench-update.sh [N=1000000] [AXES=3] [ILC=build/apps/ilc/ilc] [OTHER]
+#
+# With a second executable OTHER (a previous build), both then learn on one store, CSV and then
+# .npy, alternating update by update (ROUNDS updates each): on a machine whose speed drifts from
+# minute to minute, the figures that compare two builds.
 #
 # Each kind of update runs ROUNDS times (ILC_BENCH_ROUNDS, default 3; every round a new trial
 # with new data) and the minimum and the median are printed: on a shared machine the minimum
@@ -26,6 +30,11 @@ fi
 [[ -x "$ilc" ]] || { echo "bench-update: no ilc executable found; build the ilc_cli target or pass its path" >&2; exit 1; }
 [[ -x /usr/bin/time ]] || { echo "bench-update: needs /usr/bin/time (Debian package time) for CPU time and peak RSS" >&2; exit 1; }
 ilc=$(realpath "$ilc")
+other=${4:-}
+if [[ -n "$other" ]]; then
+  [[ -x "$other" ]] || { echo "bench-update: OTHER $other is not an executable" >&2; exit 1; }
+  other=$(realpath "$other")
+fi
 
 dir=$(mktemp -d "${TMPDIR:-/tmp}/ilc-bench-XXXXXX")
 [[ -n "${ILC_BENCH_KEEP:-}" ]] && echo "keeping $dir" >&2 || trap 'rm -rf "$dir"' EXIT
@@ -69,13 +78,14 @@ gen() {
 
 # One command under /usr/bin/time: appends "wall user sys rss_kB" to the file $1; its output
 # goes to log, a failure stops the script.
-timed() {
-  local into=$1
-  shift
-  /usr/bin/time -o t.txt -f "%e %U %S %M" "$ilc" "$@" >>log 2>&1 ||
-    { echo "bench-update: ilc $* failed:" >&2; tail -5 log >&2; exit 1; }
+timed_with() {
+  local exe=$1 into=$2
+  shift 2
+  /usr/bin/time -o t.txt -f "%e %U %S %M" "$exe" "$@" >>log 2>&1 ||
+    { echo "bench-update: $exe $* failed:" >&2; tail -5 log >&2; exit 1; }
   tail -1 t.txt >>"$into"
 }
+timed() { timed_with "$ilc" "$@"; }
 # "min 0.31 s (median 0.35 s) wall, CPU 0.30 user + 0.10 sys, peak RSS 231 MB" of a file of
 # timed() lines (the CPU and RSS of the fastest run; the largest RSS of all runs).
 summary() {
@@ -129,6 +139,31 @@ done
 "$ilc" export --store s.db --iteration "$rounds" --out cmp_a --format csv >>log 2>&1
 cmp -s cmp_a/u_next.csv cmp_b/u_next.csv && same="the same bits" || same="DIFFERENT bits"
 
+# ilc and OTHER on one store, alternating: trial 0 by ilc, then OTHER, ilc, OTHER, ... The
+# measured file of trial k is the pattern with @ replaced by k.
+alternate() {
+  local fmt=$1 store=$2 pattern=$3
+  : >"t_ab_ilc_$fmt.txt"
+  : >"t_ab_other_$fmt.txt"
+  "$ilc" init job.yaml --store "$store" --out "u_ab0.$fmt" >>log 2>&1
+  "$ilc" update --store "$store" --measured "${pattern//@/0}" --out "u_ab.$fmt" >>log 2>&1
+  for ((k = 1; k <= 2 * rounds; k++)); do
+    if ((k % 2)); then
+      timed_with "$other" "t_ab_other_$fmt.txt" update --store "$store" --measured "${pattern//@/$k}" --out "u_ab.$fmt"
+    else
+      timed_with "$ilc" "t_ab_ilc_$fmt.txt" update --store "$store" --measured "${pattern//@/$k}" --out "u_ab.$fmt"
+    fi
+  done
+}
+if [[ -n "$other" ]]; then
+  for ((k = 0; k <= 2 * rounds; k++)); do gen $((k + 101)) "ab$k.csv"; done
+  alternate csv ab_csv.db "ab@.csv"
+  for ((k = 0; k <= 2 * rounds; k++)); do
+    "$ilc" export --store ab_csv.db --iteration $k --out "ab_npy$k" --format npy >>log 2>&1
+  done
+  alternate npy ab_npy.db "ab_npy@/measured.npy"
+fi
+
 s_before_prune=$(size s.db)
 timed t_prune.txt prune --store s.db --keep-signals 1
 s_pruned=$(size s.db)
@@ -149,6 +184,13 @@ echo "  export, .npy        $(summary t_export_npy.txt)   ($(mb "$(export_bytes 
 echo "  export, .mat        $(summary t_export_mat.txt)   ($(mb "$(export_bytes e_mat0)"))"
 echo "  prune --keep 1      $(summary t_prune.txt)   (store $(mb "$s_before_prune") -> $(mb "$s_pruned"))"
 echo "  u_$((rounds + 1)) from .npy and from CSV: $same"
+[[ -n "$other" ]] && {
+  echo "  on one store, alternating update by update with $other:"
+  echo "    update, CSV   this  $(summary t_ab_ilc_csv.txt)"
+  echo "                  other $(summary t_ab_other_csv.txt)"
+  echo "    update, .npy  this  $(summary t_ab_ilc_npy.txt)"
+  echo "                  other $(summary t_ab_other_npy.txt)"
+}
 phases() { awk -v m="$1" 'index($0, m) == 1 { on = 1; next } on && /timing/ { print } on && /in place/ { exit }' log | sed 's/^ilc: timing: /    /'; }
 [[ -n "${ILC_TIMING:-}" ]] && {
   echo "  phases of the last CSV update (ILC_TIMING):"
