@@ -10,7 +10,7 @@ pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 # libmatio (Debian's libmatio-dev, with HDF5 for v7.3) for .mat signal files.
 pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET matio)
 # The ilc executable links libmatio and HDF5 from their static archives, which Debian ships in
-# the same packages: the shared libhdf5 brings libcurl, GnuTLS, Kerberos and LDAP, 33 more
+# the same packages: the shared libhdf5 brings libcurl, GnuTLS, Kerberos and LDAP, 31 more
 # libraries whose loading cost every ilc command ~15 ms on the development machine (a program
 # that only links libmatio: 15 ms of CPU and 588 page faults, against 1.5 ms and 49), where the
 # archives need only zlib and libaec. The archives are not position independent, so whatever
