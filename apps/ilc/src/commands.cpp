@@ -1114,9 +1114,10 @@ int run_export(const ExportOptions& o, std::ostream& out, std::ostream& err) {
   // The files are prepared at once, each on a thread of its own (formatted, written and
   // fsync'ed beside its name), so that one file's fsync overlaps the others' formatting; then
   // each is put in place. The signals are used where the records hold them, never copied.
-  const VectorXd zeros = VectorXd::Zero(job.samples);
   bool any_z = false;
   for (const auto& r : records) any_z = any_z || r.next.z_hat.size() > 0;
+  // The z_hat of an axis that has none: zeros, allocated only when some axis has one.
+  const VectorXd zeros = any_z ? VectorXd::Zero(job.samples) : VectorXd();
   const std::vector<std::pair<std::string, std::function<const VectorXd*(const AxisRecord&)>>>
       signals = {
           {"measured", [](const AxisRecord& r) { return &r.measured; }},

@@ -44,9 +44,9 @@ inline constexpr std::size_t max_field_bytes = 128;
 /// (n + 1) rows of (axes + 1) fields of max_field_bytes. Reading stops there.
 std::size_t signal_file_bound(const std::vector<std::string>& axes, Eigen::Index n);
 
-/// Reads and parses a signal file (CSV, or .npy / .mat by signal_format), at most signal_file_bound(axes, n) bytes of it (a larger
-/// file, `/dev/zero` or an endless FIFO is an InputError); devices and FIFOs are read, never
-/// mapped.
+/// Reads and parses a signal file (CSV, or .npy / .mat by signal_format), at most
+/// signal_file_bound(axes, n) bytes of it (a larger file, `/dev/zero` or an endless FIFO is an
+/// InputError); devices and FIFOs are read, never mapped.
 std::vector<Eigen::VectorXd> read_signals(const std::filesystem::path& path,
                                           const std::vector<std::string>& axes, Eigen::Index n,
                                           bool all_required = true);

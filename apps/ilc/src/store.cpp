@@ -917,8 +917,8 @@ Eigen::VectorXd Store::output_of(std::int64_t trial, int axis, const TrialInfo& 
 }
 
 std::vector<AxisRecord> Store::load(std::int64_t trial, int axes, bool signals) {
-  std::vector<AxisRecord> out = load_rows(trial, axes);
   const TrialInfo info = verified_trial(trial);
+  std::vector<AxisRecord> out = rows_of(info, axes);
   const auto n_bytes = static_cast<std::size_t>(samples_) * 8;
   for (std::size_t a = 0; a < out.size(); ++a) {
     AxisRecord& r = out[a];
@@ -954,7 +954,11 @@ void Store::load_state(const TrialInfo& info, int axis, AxisRecord& r) {
 }
 
 std::vector<AxisRecord> Store::load_rows(std::int64_t trial, int axes) {
-  const TrialInfo info = verified_trial(trial);
+  return rows_of(verified_trial(trial), axes);
+}
+
+std::vector<AxisRecord> Store::rows_of(const TrialInfo& info, int axes) {
+  const std::int64_t trial = info.trial;
   if (info.pruned)
     throw InputError(path_ + ": " + where(info, -1) +
                      ": its signals were pruned ('ilc prune'), expected a trial whose signals "

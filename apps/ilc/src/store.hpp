@@ -237,6 +237,8 @@ class Store {
   bool written_ahead(std::size_t axis) const {
     return axis < signals_written_.size() && signals_written_[axis];
   }
+  /// load_rows() of a verified trial.
+  std::vector<AxisRecord> rows_of(const TrialInfo& info, int axes);
   /// Throws Failure "...; nothing recorded" when record `r` of axis i cannot be stored exactly:
   /// its scalars, and with `signals` the lengths of its signals.
   void check_record(std::size_t i, const AxisRecord& r, bool signals) const;
