@@ -74,9 +74,26 @@ std::vector<ProtectedFile> job_references(const Job& job, const fs::path& job_fi
   return refs;
 }
 
+/// SQLite's files beside a store: its rollback journal (kept at zero length between updates,
+/// journal_mode=TRUNCATE) and, should the store ever be opened in WAL mode, the log and its
+/// index. An output written as the journal is lost: the next command that opens the store takes
+/// the non-empty file for a hot journal, finds no journal header in it and deletes it.
+std::vector<ProtectedFile> sqlite_sidecars(const fs::path& store) {
+  auto beside = [&](const char* suffix) {
+    fs::path p = store;
+    p += suffix;
+    return p;
+  };
+  return {{beside("-journal"), "the store's rollback journal"},
+          {beside("-wal"), "the store's write-ahead log"},
+          {beside("-shm"), "the store's shared-memory index"}};
+}
+
 /// The files that --out of a command that changes `store` never replaces.
 std::vector<ProtectedFile> store_files(const fs::path& store, const StoreLock& lock) {
-  return {{store, "the store"}, {lock.path(), "the store's lock file"}};
+  std::vector<ProtectedFile> files = {{store, "the store"}, {lock.path(), "the store's lock file"}};
+  for (auto& f : sqlite_sidecars(store)) files.push_back(std::move(f));
+  return files;
 }
 
 std::optional<double> time_step(const Job& job) {
@@ -705,6 +722,7 @@ int run_init(const InitOptions& o, std::ostream& out, std::ostream& err) {
   fs::path lock_name = o.store;
   lock_name += ".lock";
   protect.push_back({lock_name, "the store's lock file"});
+  for (auto& f : sqlite_sidecars(o.store)) protect.push_back(std::move(f));
   const OutputFile output = check_output(o.out, "--out", protect);
   for (const auto& w : job.warnings) err << "ilc: warning: " << escape_for_message(w) << "\n";
 

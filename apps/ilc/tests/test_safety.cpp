@@ -125,6 +125,13 @@ INSTANTIATE_TEST_SUITE_P(
         OutCase{"TheReference", "ref.csv", "--out ref.csv: is the reference file of axis x"},
         OutCase{"TheReferenceThroughASymlink", "link-to-ref", "is the reference file of axis x"},
         OutCase{"TheLockFile", "s.db.lock", "is the store's lock file"},
+        // make_store's update left the zero-length journal (journal_mode=TRUNCATE): an output
+        // written there is deleted by the next command that opens the store (a hot journal
+        // without a header). The WAL files do not exist: refused by name.
+        OutCase{"TheJournal", "s.db-journal",
+                "--out s.db-journal: is the store's rollback journal"},
+        OutCase{"TheWriteAheadLog", "s.db-wal", "--out s.db-wal: is the store's write-ahead log"},
+        OutCase{"TheSharedMemoryIndex", "s.db-shm", "is the store's shared-memory index"},
         OutCase{"ACharacterDevice", "/dev/null", "--out /dev/null: is a character device"},
         OutCase{"AFifo", "fifo", "--out fifo: is a FIFO"},
         OutCase{"ADirectory", "adir", "--out adir: is a directory"},
@@ -147,6 +154,11 @@ TEST(Output, InitAndRollbackNeverReplaceTheStore) {
   r = run_ilc({"init", "job.yaml", "--store", "new.db", "--out", "new.db"}, dir.path());
   EXPECT_EQ(r.status, 2) << r.err;
   EXPECT_NE(r.err.find("--out new.db: is the store (--store)"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir / "new.db"));
+  r = run_ilc({"init", "job.yaml", "--store", "new.db", "--out", "new.db-journal"}, dir.path());
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_NE(r.err.find("--out new.db-journal: is the store's rollback journal"), std::string::npos)
+      << r.err;
   EXPECT_FALSE(fs::exists(dir / "new.db"));
   r = run_ilc({"init", "job.yaml", "--store", "new.db", "--out", "job.yaml"}, dir.path());
   EXPECT_EQ(r.status, 2) << r.err;
