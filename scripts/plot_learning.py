@@ -3,6 +3,7 @@
 
     plot_learning.py learning DATA.json OUTDIR   per axis: norms, kappa_k and p_k, errors, spectra
     plot_learning.py check DATA.json OUTDIR      per axis: |T(e^iw)| per plant, model error, band
+                                                 per group: sigma_max of T(e^iw), group-NAME-check.png
 
 DATA.json is written by the ilc tool. Curves that may lie on each other (measured and data-free
 kappa_k, the two ends of the kappa range, the model and a plant) differ in line style and marker.
@@ -102,29 +103,51 @@ def learning(data, outdir):
         save(fig, outdir, f"{name}-spectrum.png")
 
 
+FLOOR = 1e-3  # the lowest |T| a log axis of `check` draws
+
+
 def check(data, outdir):
-    for ax in data["axes"]:
+    # The axes learned alone (|T(e^iw)|), then the groups (sigma_max of the m x m T(e^iw)).
+    panels = [(ax, ax["axis"], ax["algorithm"] != "traditional", False) for ax in data["axes"]]
+    panels += [(g, "group-" + g["group"], g["kalman"], True) for g in data.get("groups", [])]
+    for ax, name, kalman, group in panels:
         if not ax["plants"]:
             continue
-        name = ax["axis"]
-        kalman = ax["algorithm"] != "traditional"
+        title = f"group {ax['group']} ({', '.join(ax['axes'])})" if group else name
         fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 7), sharex=True)
         i = 0
+        # Linear, as long as every curve stays near 1: on the model at kappa = 1, T = 0 up to
+        # rounding, which a log axis blows up. A curve far above 1 (a group's corners of the
+        # per-output gain box) would flatten the others on a linear axis: then a log axis, with
+        # values below FLOOR drawn at FLOOR.
+        largest = max(np.nanmax(finite(p[k])) for p in ax["plants"]
+                      for k in ("t_kappa_max", "t_kappa_min", "t_box") if k in p)
+        log = largest > 3.0
         for p in ax["plants"]:
             w = finite(p["frequency"])
             curves = [("t_kappa_max", "kappa_max"), ("t_kappa_min", "kappa_min")] if kalman else [("t_kappa_max", None)]
             if kalman and ax["kappa_min"] == ax["kappa_max"]:
                 curves = curves[:1]
+            if "t_box" in p:
+                curves.append(("t_box", "box"))
             for key, which in curves:
                 ls, mk = STYLES[i % len(STYLES)]
                 i += 1
-                label = f"{p['plant']}" + (f", kappa = {ax[which]:.3g}" if which else "")
-                # Linear: on the model at kappa = 1, T = 0 up to rounding, which a log axis blows up.
-                a1.plot(w, finite(p[key]), ls=ls, marker=mk, markevery=(5 * i, 40), label=label)
+                if which == "box":
+                    label = f"{p['plant']}, largest over the kappa box"
+                else:
+                    label = f"{p['plant']}" + (f", kappa = {ax[which]:.3g}" if which else "")
+                values = np.maximum(finite(p[key]), FLOOR) if log else finite(p[key])
+                a1.plot(w, values, ls=ls, marker=mk, markevery=(5 * i, 40), label=label)
         a1.axhline(1.0, color="k", lw=1.5, label="1 (monotonic below)")
-        a1.set_ylim(bottom=0.0)
-        a1.set_ylabel(r"$|T(e^{i\omega})|$")
-        a1.set_title(f"{name} ({ax['algorithm']}): trial-to-trial map")
+        if log:
+            a1.set_yscale("log")
+            a1.set_ylim(bottom=FLOOR / 2)
+            a1.text(0.01, 0.02, f"values below {FLOOR:g} drawn at {FLOOR:g}", transform=a1.transAxes, fontsize=7)
+        else:
+            a1.set_ylim(bottom=0.0)
+        a1.set_ylabel(r"$\sigma_{max}(T(e^{i\omega}))$" if group else r"$|T(e^{i\omega})|$")
+        a1.set_title(f"{title} ({ax['algorithm']}): trial-to-trial map")
         a1.grid(True, which="both", alpha=0.3)
         a1.legend(fontsize=7, loc="best", framealpha=0.8)
         j = 0
@@ -134,8 +157,9 @@ def check(data, outdir):
                 continue
             ls, mk = STYLES[j % len(STYLES)]
             j += 1
+            what = "sigma(P - G) / sigma(G)" if group else "|P - G| / |G|"
             a2.semilogy(finite(p["frequency"]), np.maximum(rel, 1e-16), ls=ls, marker=mk, markevery=40,
-                        label=f"|P - G| / |G|, {p['plant']}")
+                        label=f"{what}, {p['plant']}")
         if ax["cutoff"] is not None:
             a2.axvspan(0, ax["cutoff"], color="tab:green", alpha=0.12, label=f"filter band (cutoff {ax['cutoff']:g})")
             a1.axvline(ax["cutoff"], color="tab:green", ls="--", lw=1)

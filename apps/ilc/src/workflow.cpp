@@ -3,6 +3,7 @@
 #include <spawn.h>
 #include <sys/wait.h>
 
+#include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -844,17 +845,72 @@ std::string kappa_text(const ilc::Vector& k) {
   return "[" + join(s) + "]";
 }
 
+/// The curves of one plant of a group for ilc check --plot, on `points` frequencies in [0, pi]:
+/// sigma_max of T(e^{iw}) at K = kappa_min I and at K = kappa_max I; with a gain per output (and
+/// more than one output) also the largest over the corners of the gain box (T is affine in K, so
+/// sigma_max, convex in K, is largest at a corner: the curve bounds every gain the filter can
+/// reach); and the relative model error sigma_max(P - G) / sigma_max(G).
+std::string group_plot_plant(const ilc::MimoTrialMap& map, const ilc::TransferMatrix& G,
+                             const ilc::TransferMatrix& P, const std::string& name, bool kalman,
+                             bool per_output, double kmin, double kmax,
+                             const ilc::MimoMapReport& r) {
+  constexpr int points = 512;
+  const int m = G.outputs();
+  const Eigen::Index gains = per_output ? m : 1;
+  auto sigma_max = [](const Eigen::MatrixXcd& A) {
+    return Eigen::JacobiSVD<Eigen::MatrixXcd>(A).singularValues()(0);
+  };
+  // The gains evaluated: K = kappa_min I first and K = kappa_max I last; with the box, every
+  // corner in between (mask 0 and mask 2^m - 1 are the two uniform gains).
+  const bool box = kalman && per_output && m > 1;
+  std::vector<ilc::Vector> gain_points;
+  if (box) {
+    for (unsigned mask = 0; mask < (1u << m); ++mask) {
+      ilc::Vector k(m);
+      for (int i = 0; i < m; ++i) k[i] = (mask >> i) & 1u ? kmax : kmin;
+      gain_points.push_back(std::move(k));
+    }
+  } else {
+    gain_points = {ilc::Vector::Constant(gains, kalman ? kmin : 1.0),
+                   ilc::Vector::Constant(gains, kalman ? kmax : 1.0)};
+  }
+  std::vector<double> w(points), t_lo(points), t_hi(points), t_box(box ? points : 0), rel(points);
+  for (int i = 0; i < points; ++i) {
+    const double omega = std::numbers::pi * i / (points - 1);
+    w[i] = static_cast<double>(i) / (points - 1);
+    double worst = 0.0;
+    for (std::size_t c = 0; c < gain_points.size(); ++c) {
+      const double sigma = sigma_max(ilc::mimo_trial_map_response(map, P, omega, gain_points[c]));
+      if (c == 0) t_lo[i] = sigma;
+      if (c + 1 == gain_points.size()) t_hi[i] = sigma;
+      worst = std::max(worst, sigma);
+    }
+    if (box) t_box[i] = worst;
+    const Eigen::MatrixXcd Gw = G.frequency_response(omega);
+    const double g = sigma_max(Gw);
+    rel[i] = g > 0.0 ? sigma_max(P.frequency_response(omega) - Gw) / g : NAN;
+  }
+  std::string s = "{\"plant\": " + json_string(name) + ", \"frequency\": " + json_list(w) +
+                  ", \"t_kappa_min\": " + json_list(t_lo) + ", \"t_kappa_max\": " + json_list(t_hi);
+  if (box) s += ", \"t_box\": " + json_list(t_box);
+  return s + ", \"relative_error\": " + json_list(rel) + ", \"norm\": " + json_number(r.norm) +
+         ", \"method\": " + json_string(ilc::to_string(r.method)) + "}";
+}
+
 /// ilc check (with_maps) and ilc design JOB.yaml for one group: the model, the design, and the
 /// block trial-to-trial map on the model and on each plant the --plant options make of it (a
 /// --plant for an axis of the group replaces that axis's diagonal entry G_ii of the model).
 void check_group(const Job& job, const GroupSpec& g, const std::vector<Plant>& plants,
                  const CheckOptions& o, std::optional<ilc::MapMethod> method, bool with_maps,
                  std::ostream& out, std::vector<std::string>& warnings, std::string& json,
-                 bool& first_json) {
+                 bool& first_json, std::string& plot) {
   const AxisSpec& d = g.design;
   const bool kalman = is_kalman(d.algorithm);
   const std::vector<std::string> names = group_axis_names(job, g);
   const std::string title = "group " + g.name + " (" + join(names) + ")";
+  std::string names_json;  // ["joint3", "joint2"] without the brackets, for --json and --plot
+  for (std::size_t i = 0; i < names.size(); ++i)
+    names_json += std::string(i ? ", " : "") + json_string(names[i]);
   if (!o.json) {
     out << title << " (" << to_string(d.algorithm);
     if (kalman)
@@ -891,6 +947,9 @@ void check_group(const Job& job, const GroupSpec& g, const std::vector<Plant>& p
     if (!o.json)
       out << "  no group map for algorithm " << to_string(d.algorithm)
           << " in the library: not analysed\n";
+    if (o.plot)
+      warnings.push_back("--plot: group " + g.name + " (" + std::string(to_string(d.algorithm)) +
+                         ") has no trial-to-trial map in the library: not drawn");
     return;
   }
   std::vector<std::pair<std::string, ilc::TransferMatrix>> cases{{"model", *g.model}};
@@ -904,6 +963,7 @@ void check_group(const Job& job, const GroupSpec& g, const std::vector<Plant>& p
   }
   const auto [kmin, kmax] = kalman ? kappa_range(g) : std::pair<double, double>{NAN, NAN};
   std::optional<bool> model_monotonic;
+  std::string plot_plants;
   for (const auto& plant_case : cases) {
     // Named references, not a structured binding: clang 14 cannot capture one in a lambda.
     const std::string& name = plant_case.first;
@@ -917,12 +977,19 @@ void check_group(const Job& job, const GroupSpec& g, const std::vector<Plant>& p
       warnings.push_back(where(job, g, "algorithm") +
                          ": monotonic for the model but not for plant " + name + " (norm " +
                          short_number(r.norm) + ")");
+    if (o.plot) {
+      // Copies: clang 14 cannot capture a structured binding in a lambda.
+      const double lo = kmin, hi = kmax;
+      plot_plants +=
+          std::string(plot_plants.empty() ? "" : ", ") +
+          library_call(where(job, g, "algorithm") + ": plant " + name, [&] {
+            return group_plot_plant(*map, *g.model, P, name, kalman,
+                                    g.gain_structure == ilc::GainStructure::per_output, lo, hi, r);
+          });
+    }
     if (o.json) {
-      std::string axes_json = "[";
-      for (std::size_t i = 0; i < names.size(); ++i)
-        axes_json += std::string(i ? ", " : "") + json_string(names[i]);
       json += std::string(first_json ? "" : ", ") + "{\"group\": " + json_string(g.name) +
-              ", \"axes\": " + axes_json + "], \"plant\": " + json_string(name) +
+              ", \"axes\": [" + names_json + "], \"plant\": " + json_string(name) +
               ", \"method\": " + json_string(ilc::to_string(r.method)) +
               ", \"rho\": " + json_number(r.rho) + ", \"norm\": " + json_number(r.norm) +
               ", \"converges\": " + (r.converges() ? "true" : "false") +
@@ -952,6 +1019,16 @@ void check_group(const Job& job, const GroupSpec& g, const std::vector<Plant>& p
     out << ": " << (r.converges() ? "converges" : "DOES NOT CONVERGE") << ", "
         << (r.monotonic() ? "monotonic" : "not monotonic") << "\n";
   }
+  if (o.plot) {
+    plot += std::string(plot.empty() ? "" : ", ") + "{\"group\": " + json_string(g.name) +
+            ", \"axes\": [" + names_json +
+            "], \"algorithm\": " + json_string(std::string(to_string(d.algorithm))) +
+            ", \"kalman\": " + (kalman ? "true" : "false") +
+            ", \"kappa_min\": " + json_number(kmin) + ", \"kappa_max\": " + json_number(kmax) +
+            ", \"cutoff\": " + json_number(filter ? filter->cutoff : NAN) +
+            ", \"band\": " + json_number(o.band.value_or(NAN)) + ", \"plants\": [" + plot_plants +
+            "]}";
+  }
 }
 
 int run_check(const CheckOptions& o, std::ostream& out, std::ostream& err, bool with_maps) {
@@ -966,6 +1043,7 @@ int run_check(const CheckOptions& o, std::ostream& out, std::ostream& err, bool 
   if (o.method == "frequency") method = ilc::MapMethod::frequency;
   std::vector<std::string> warnings;
   std::string json = "[", plot = "{\"samples\": " + std::to_string(job.samples) + ", \"axes\": [";
+  std::string group_plot;  // the groups' entries of the --plot data
   bool first_json = true;
   bool first_plot = true;
   for (std::size_t ai = 0; ai < job.axes.size(); ++ai) {
@@ -973,7 +1051,8 @@ int run_check(const CheckOptions& o, std::ostream& out, std::ostream& err, bool 
     if (const auto gi = group_index(job, static_cast<int>(ai))) {
       const GroupSpec& g = job.groups[*gi];
       if (static_cast<int>(ai) == *std::min_element(g.axes.begin(), g.axes.end()))
-        check_group(job, g, plants, o, method, with_maps, out, warnings, json, first_json);
+        check_group(job, g, plants, o, method, with_maps, out, warnings, json, first_json,
+                    group_plot);
       continue;
     }
     const AxisSpec& a = job.axes[ai];
@@ -1121,17 +1200,11 @@ int run_check(const CheckOptions& o, std::ostream& out, std::ostream& err, bool 
     }
   }
   if (o.json) out << json << "]\n";
-  if (o.plot && !job.groups.empty())
-    warnings.push_back("--plot draws the axes learned alone; the groups (" + [&] {
-      std::vector<std::string> g;
-      for (const auto& x : job.groups) g.push_back(x.name);
-      return join(g);
-    }() + ") are not drawn");
   for (const auto& w : warnings) err << "warning: " << w << "\n";
   if (o.plot) {
     make_directory(*o.plot, "--plot");
     const fs::path data = *o.plot / "check-data.json";
-    write_file_atomic(data, plot + "]}\n");
+    write_file_atomic(data, plot + "], \"groups\": [" + group_plot + "]}\n");
     run_plot_script("check", data, *o.plot);
     if (!o.json) out << "figures: " << o.plot->string() << "\n";
   }

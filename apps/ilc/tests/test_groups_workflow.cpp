@@ -7,6 +7,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <Eigen/QR>
+#include <Eigen/SVD>
 #include <cmath>
 #include <ilc/ilc.hpp>
 #include <numbers>
@@ -474,6 +475,28 @@ TEST(GroupsWorkflow, CheckReportsTheBlockMapOfAGroupAsTheLiftedEigenvalues) {
   EXPECT_EQ(r.err, "");
 }
 
+/// T(e^{iw}) of the group's Kalman law, I - S^-1 K (I + P M) with M = zeta |H|^2 G^H and
+/// S = I + G M, from the entries' own frequency responses.
+Eigen::MatrixXcd kalman_block_response(const TransferMatrix& G, const TransferMatrix& P,
+                                       double zeta, const TransferFunction& H, double w,
+                                       const Vector& kappa) {
+  const int m = G.outputs();
+  Eigen::MatrixXcd Gw(m, m), Pw(m, m);
+  for (int a = 0; a < m; ++a)
+    for (int b = 0; b < m; ++b) {
+      Gw(a, b) = frequency_response(G(a, b), w);
+      Pw(a, b) = frequency_response(P(a, b), w);
+    }
+  const Eigen::MatrixXcd M = zeta * std::norm(frequency_response(H, w)) * Gw.adjoint();
+  const Eigen::MatrixXcd I = Eigen::MatrixXcd::Identity(m, m), S = I + Gw * M;
+  const Eigen::MatrixXcd K = kappa.cast<std::complex<double>>().asDiagonal();
+  return I - S.inverse() * K * (I + Pw * M);
+}
+
+double largest_singular_value(const Eigen::MatrixXcd& A) {
+  return Eigen::JacobiSVD<Eigen::MatrixXcd>(A).singularValues()[0];
+}
+
 TEST(GroupsWorkflow, CheckFrequencyMethodBoundsTheGridOfTheBlockResponse) {
   ScratchDir dir;
   write_text(dir / "job.yaml", group_job);
@@ -492,17 +515,10 @@ TEST(GroupsWorkflow, CheckFrequencyMethodBoundsTheGridOfTheBlockResponse) {
   double grid = 0.0;
   for (int i = 0; i <= 2000; ++i) {
     const double w = std::numbers::pi * i / 2000;
-    Eigen::MatrixXcd Gw(2, 2);
-    for (int a = 0; a < 2; ++a)
-      for (int b = 0; b < 2; ++b) Gw(a, b) = frequency_response(G(a, b), w);
-    const Eigen::MatrixXcd M = 100.0 * std::norm(frequency_response(H, w)) * Gw.adjoint();
-    const Eigen::MatrixXcd I = Eigen::MatrixXcd::Identity(2, 2), S = I + Gw * M;
     for (double k0 : {kmin, 1.0})
       for (double k1 : {kmin, 1.0}) {
-        Eigen::MatrixXcd K = Eigen::MatrixXcd::Zero(2, 2);
-        K(0, 0) = k0;
-        K(1, 1) = k1;
-        const Eigen::MatrixXcd T = I - S.inverse() * K * (I + Gw * M);
+        const Eigen::MatrixXcd T =
+            kalman_block_response(G, G, 100.0, H, w, (Vector(2) << k0, k1).finished());
         grid = std::max(grid, T.eigenvalues().cwiseAbs().maxCoeff());
       }
   }
@@ -539,6 +555,84 @@ TEST(GroupsWorkflow, CheckNormOptimalAndGradientGroupsAgainstTheLiftedMaps) {
   EXPECT_NEAR(entry_of(entries, "model")["rho"].as<double>(), want.rho, 1e-9 * want.rho);
   EXPECT_NEAR(entry_of(entries, "model")["norm"].as<double>(), want.norm, 1e-9 * want.norm);
   EXPECT_FALSE(entry_of(entries, "model")["kappa_rho"]);
+}
+
+TEST(GroupsWorkflow, CheckPlotDrawsTheLargestSingularValueOfTheGroupsBlockResponse) {
+  ScratchDir dir;
+  write_text(dir / "job.yaml", group_job);
+  const std::string plant = "joint2=0,0.25/1,-0.7";
+  const auto r = run_ilc({"check", "job.yaml", "--plant", plant, "--plot", "cfig"}, dir.path());
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(r.err, "") << "no group is left out of the figures";
+  for (const char* f : {"joint1-check.png", "group-arm-check.png"}) {
+    const std::string png = read_text(dir / "cfig" / f);
+    EXPECT_EQ(png.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8)) << f;
+  }
+  const YAML::Node data = YAML::LoadFile((dir / "cfig" / "check-data.json").string());
+  ASSERT_EQ(data["groups"].size(), 1u);
+  const YAML::Node g = data["groups"][0];
+  EXPECT_EQ(g["group"].as<std::string>(), "arm");
+  EXPECT_EQ(g["axes"][0].as<std::string>(), "joint3");
+  EXPECT_TRUE(g["kalman"].as<bool>());
+  const double kmin =
+      std::min(kappa_inf_closed_form(5e-5, 1e-6), kappa_inf_closed_form(2e-4, 1e-6));
+  EXPECT_NEAR(g["kappa_min"].as<double>(), kmin, 1e-12 * kmin);
+  EXPECT_EQ(g["cutoff"].as<double>(), 0.3);
+  ASSERT_EQ(g["plants"].size(), 2u);
+  // --plant joint2 replaces joint2's diagonal entry: G_11 (the group's second axis).
+  std::vector<std::vector<TransferFunction>> e = arm_model().entries();
+  e[1][1] = TransferFunction({0, 0.25}, {1, -0.7});
+  const TransferMatrix cases[2] = {arm_model(), TransferMatrix(e)};
+  const TransferFunction H = butterworth(2, 0.3);
+  for (int c = 0; c < 2; ++c) {
+    const YAML::Node p = g["plants"][c];
+    EXPECT_EQ(p["plant"].as<std::string>(), c == 0 ? "model" : plant);
+    const std::size_t points = p["frequency"].size();
+    ASSERT_EQ(points, 512u);
+    for (std::size_t i = 0; i < points; i += 17) {
+      const double w = std::numbers::pi * p["frequency"][i].as<double>();
+      auto at = [&](double k0, double k1) {
+        return largest_singular_value(kalman_block_response(arm_model(), cases[c], 100.0, H, w,
+                                                            (Vector(2) << k0, k1).finished()));
+      };
+      const double lo = at(kmin, kmin), hi = at(1.0, 1.0);
+      const double box = std::max({lo, hi, at(kmin, 1.0), at(1.0, kmin)});
+      EXPECT_NEAR(p["t_kappa_min"][i].as<double>(), lo, 1e-9 * lo + 1e-12) << c << " w " << w;
+      EXPECT_NEAR(p["t_kappa_max"][i].as<double>(), hi, 1e-9 * hi + 1e-12) << c << " w " << w;
+      EXPECT_NEAR(p["t_box"][i].as<double>(), box, 1e-9 * box + 1e-12) << c << " w " << w;
+      // sigma(P - G) / sigma(G): zero on the model, joint2's entry alone on the plant.
+      Eigen::MatrixXcd Gw(2, 2), D = Eigen::MatrixXcd::Zero(2, 2);
+      for (int a = 0; a < 2; ++a)
+        for (int b = 0; b < 2; ++b) Gw(a, b) = frequency_response(arm_model()(a, b), w);
+      D(1, 1) = frequency_response(e[1][1], w) - Gw(1, 1);
+      const double rel = c == 0 ? 0.0 : std::abs(D(1, 1)) / largest_singular_value(Gw);
+      EXPECT_NEAR(p["relative_error"][i].as<double>(), rel, 1e-12 * rel + 1e-15) << c;
+    }
+  }
+  // The mixed corners of the per-output gain make the block map non-monotonic (the check's
+  // text says so): somewhere the box curve is above 1 while both uniform gains stay below it.
+  double box_max = 0.0, uniform_max = 0.0;
+  const YAML::Node model = g["plants"][0];
+  for (std::size_t i = 0; i < model["t_box"].size(); ++i) {
+    box_max = std::max(box_max, model["t_box"][i].as<double>());
+    uniform_max = std::max(
+        {uniform_max, model["t_kappa_min"][i].as<double>(), model["t_kappa_max"][i].as<double>()});
+  }
+  EXPECT_GT(box_max, 1.0);
+  EXPECT_LT(uniform_max, 1.0);
+
+  // A group the library has no map of is said to be left out.
+  std::string job = group_job;
+  const auto from = job.find("    algorithm: adaptive");
+  job = job.substr(0, from) + "    algorithm: inverse\n";
+  write_text(dir / "inverse.yaml", job);
+  const auto inv = run_ilc({"check", "inverse.yaml", "--plot", "ifig"}, dir.path());
+  ASSERT_EQ(inv.status, 0) << inv.err;
+  EXPECT_NE(inv.err.find("--plot: group arm (inverse) has no trial-to-trial map in the library: "
+                         "not drawn"),
+            std::string::npos)
+      << inv.err;
+  EXPECT_FALSE(fs::exists(dir / "ifig" / "group-arm-check.png"));
 }
 
 /// The number after `key` in line.
