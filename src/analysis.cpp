@@ -10,6 +10,7 @@
 #include "ilc/families.hpp"
 #include "ilc/lifted.hpp"
 #include "ilc/operators.hpp"
+#include "spectrum.hpp"
 
 namespace ilc {
 namespace {
@@ -83,11 +84,6 @@ Matrix lifted_core(const TrialMap& map, const TransferFunction& P, Eigen::Index 
   return out;
 }
 
-double largest_singular_value(const Matrix& T) {
-  Eigen::BDCSVD<Matrix> svd(T);  // singular values only
-  return svd.singularValues()(0);
-}
-
 }  // namespace
 
 std::complex<double> frequency_response(const TransferFunction& G, double omega) {
@@ -104,8 +100,8 @@ ModelSummary summarize_model(const TransferFunction& G) {
     Matrix C = Matrix::Zero(na, na);
     for (Eigen::Index i = 0; i < na; ++i) C(0, i) = -a[i + 1];
     for (Eigen::Index i = 1; i < na; ++i) C(i, i - 1) = 1.0;
-    Eigen::EigenSolver<Matrix> es(C, false);
-    for (Eigen::Index i = 0; i < na; ++i) s.poles.push_back(es.eigenvalues()[i]);
+    const Eigen::VectorXcd poles = detail::eigenvalues(C);
+    for (Eigen::Index i = 0; i < na; ++i) s.poles.push_back(poles[i]);
     std::sort(s.poles.begin(), s.poles.end(), [](auto x, auto y) {
       if (std::abs(x) != std::abs(y)) return std::abs(x) > std::abs(y);
       return x.imag() > y.imag();
@@ -184,8 +180,7 @@ MapReport analyse_lifted(const TrialMap& map, const TransferFunction& P, Eigen::
   if (const auto* k = std::get_if<KalmanMap>(&map)) {
     // T(kappa) = I - kappa A: the eigenvalues of T are 1 - kappa lambda(A), one decomposition
     // serves every kappa.
-    Eigen::EigenSolver<Matrix> es(core, false);
-    const Eigen::VectorXcd lambda = es.eigenvalues();
+    const Eigen::VectorXcd lambda = detail::eigenvalues(core);
     r.rho = -1.0;
     r.norm = -1.0;
     for (double kappa : {k->kappa_min, k->kappa_max}) {
@@ -196,7 +191,7 @@ MapReport analyse_lifted(const TrialMap& map, const TransferFunction& P, Eigen::
       }
       Matrix T = -kappa * core;
       T.diagonal().array() += 1.0;
-      const double norm = largest_singular_value(T);
+      const double norm = detail::largest_singular_value(T);
       if (norm > r.norm) {
         r.norm = norm;
         r.kappa_norm = kappa;
@@ -207,16 +202,14 @@ MapReport analyse_lifted(const TrialMap& map, const TransferFunction& P, Eigen::
     r.input_norm = r.norm;
     return r;
   }
-  Eigen::EigenSolver<Matrix> es(core, false);
-  r.rho = r.input_rho = es.eigenvalues().cwiseAbs().maxCoeff();
-  r.norm = r.input_norm = largest_singular_value(core);
+  r.rho = r.input_rho = detail::spectral_radius(core);
+  r.norm = r.input_norm = detail::largest_singular_value(core);
   if (has_error_map(map) && error_map_start(P) < n) {
     const Matrix E = lifted_error_map(map, P, n);
-    Eigen::EigenSolver<Matrix> ee(E, false);
     r.map = MapKind::error;
     r.error_from = error_map_start(P);
-    r.rho = ee.eigenvalues().cwiseAbs().maxCoeff();
-    r.norm = largest_singular_value(E);
+    r.rho = detail::spectral_radius(E);
+    r.norm = detail::largest_singular_value(E);
   }
   return r;
 }

@@ -1,6 +1,5 @@
 #include "ilc/families.hpp"
 
-#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cassert>
 #include <cmath>
@@ -10,6 +9,7 @@
 #include "dense_model.hpp"
 #include "filter_kernels.hpp"
 #include "ilc/lifted.hpp"
+#include "spectrum.hpp"
 
 namespace ilc {
 namespace {
@@ -134,7 +134,7 @@ InverseFactors factor_inverse(const TransferFunction& G, Eigen::Index n) {
     Matrix C = Matrix::Zero(mb, mb);
     for (Eigen::Index j = 0; j < mb; ++j) C(0, j) = -num[d + 1 + static_cast<std::size_t>(j)] / b0;
     for (Eigen::Index i = 1; i < mb; ++i) C(i, i - 1) = 1.0;
-    const Eigen::VectorXcd zeros = Eigen::EigenSolver<Matrix>(C, false).eigenvalues();
+    const Eigen::VectorXcd zeros = detail::eigenvalues(C);
     for (Eigen::Index i = 0; i < mb; ++i) {
       const std::complex<double> z = zeros[i];
       if (std::abs(std::abs(z) - 1.0) <= 1e-8) {

@@ -5,9 +5,13 @@
 #include <string>
 
 #include "frequency_search.hpp"
+#include "spectrum.hpp"
 
 namespace ilc {
 namespace {
+
+using detail::largest_singular_value;
+using detail::spectral_radius;
 
 using Complex = std::complex<double>;
 using ComplexMatrix = Eigen::MatrixXcd;
@@ -209,16 +213,6 @@ Matrix full_error_map(const MimoTrialMap& map, const TransferMatrix& P, Eigen::I
   return E;
 }
 
-double spectral_radius(const Matrix& T) {
-  Eigen::EigenSolver<Matrix> es(T, false);
-  return es.eigenvalues().cwiseAbs().maxCoeff();
-}
-
-double largest_singular_value(const Matrix& T) {
-  Eigen::BDCSVD<Matrix> svd(T);
-  return svd.singularValues()(0);
-}
-
 /// The gains at which the Kalman family is analysed: the ends (scalar) or the 2^m corners.
 std::vector<Vector> kalman_corners(const MimoKalmanMap& k, int m) {
   if (!k.per_output) {
@@ -256,16 +250,6 @@ ComplexMatrix error_map_response(const MimoTrialMap& map, const TransferMatrix& 
   }
   const auto& g = std::get<MimoGradientMap>(map);
   return identity(m) - g.beta * Pw * g.G.frequency_response(w).adjoint();
-}
-
-double spectral_radius(const ComplexMatrix& T) {
-  Eigen::ComplexEigenSolver<ComplexMatrix> es(T, false);
-  return es.eigenvalues().cwiseAbs().maxCoeff();
-}
-
-double largest_singular_value(const ComplexMatrix& T) {
-  Eigen::JacobiSVD<ComplexMatrix> svd(T);
-  return svd.singularValues()(0);
 }
 
 void set_gains(MimoMapReport& r, const Vector& rho_at, const Vector& norm_at) {
@@ -345,8 +329,7 @@ MimoMapReport analyse_mimo_lifted(const MimoTrialMap& map, const TransferMatrix&
     if (!k->per_output) {
       // T(kappa) = I - kappa B, B = S^-1 (I + P M): eigenvalues 1 - kappa lambda(B), one
       // decomposition for both ends.
-      Eigen::EigenSolver<Matrix> es(parts.S.solve(parts.A), false);
-      const Eigen::VectorXcd lambda = es.eigenvalues();
+      const Eigen::VectorXcd lambda = detail::eigenvalues(parts.S.solve(parts.A));
       for (const Vector& K : kalman_corners(*k, m)) {
         const double rho = (1.0 - K[0] * lambda.array()).abs().maxCoeff();
         if (rho > r.rho) {
