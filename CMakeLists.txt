@@ -41,6 +41,10 @@ if(ILC_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
                       -Wno-maybe-uninitialized)
   add_link_options(-fsanitize=address,undefined)
+  # Executables not position independent: a sanitized PIE carries 1.3 million relative
+  # relocations (35 MB of instrumented globals) that the loader applies at every start, and the
+  # tests start the sanitized ilc hundreds of times (`ilc --version`: 0.23 s as PIE, 0.18 s not).
+  add_link_options($<$<STREQUAL:$<TARGET_PROPERTY:TYPE>,EXECUTABLE>:-no-pie>)
 endif()
 
 file(GLOB ILC_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/*.cpp)

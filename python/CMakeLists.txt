@@ -20,6 +20,13 @@ if(TARGET ilc_robot)
 endif()
 
 set(ILC_PYTHON_PACKAGE_DIR ${CMAKE_CURRENT_BINARY_DIR}/ilc)
+# pybind11_add_module links with -flto unless the project chose: the module's link-time
+# optimisation was a serial link of 40-75 s in every build for a module whose work is done in
+# the (already optimised) libraries it links. CMAKE_INTERPROCEDURAL_OPTIMIZATION=ON still asks
+# for it.
+if(NOT DEFINED CMAKE_INTERPROCEDURAL_OPTIMIZATION)
+  set(CMAKE_INTERPROCEDURAL_OPTIMIZATION OFF)
+endif()
 pybind11_add_module(ilc_python MODULE src/module.cpp src/state.cpp src/app.cpp src/safety.cpp
                     src/workflow.cpp src/families.cpp src/mimo.cpp)
 target_link_libraries(ilc_python PRIVATE ilc_app ilc_warnings)

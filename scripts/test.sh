@@ -8,8 +8,10 @@ cd "$(dirname "$0")/.."
 
 ./scripts/install-deps.sh
 jobs=$(nproc)
+# Ninja: the objects of a target compile while the libraries it links are still being built
+# (Make waits for each dependency target), which keeps both cores busy through the library.
 
-cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DILC_WERROR=ON
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DILC_WERROR=ON
 cmake --build build -j"$jobs"
 ctest --test-dir build --output-on-failure -j"$jobs"
 # --- Python (issue 12): ctest ran the pytest suite as python_tests; fail if the bindings were
@@ -22,7 +24,7 @@ fi
 
 # -g1: line tables only, enough for the sanitizers' file:line stack traces, and a lighter
 # compile and link than full debug information.
-cmake -S . -B build-sanitize -DCMAKE_BUILD_TYPE=Debug -DILC_WERROR=ON -DILC_SANITIZE=ON \
+cmake -S . -B build-sanitize -G Ninja -DCMAKE_BUILD_TYPE=Debug -DILC_WERROR=ON -DILC_SANITIZE=ON \
   -DILC_BUILD_BENCHMARKS=OFF -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g1"
 cmake --build build-sanitize -j"$jobs"
 # -LE install: the find-package test builds its own, unsanitised copy of the library from
@@ -34,7 +36,10 @@ ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:ha
 # libFuzzer harnesses (fuzz/) of the CSV and .npy readers, the job parser and the store loader, built with
 # Debian's clang in their own directory with ASan and UBSan, each run for ILC_FUZZ_SECONDS
 # (default 60) from the seed corpus in fuzz/corpus/, the four at once. A crash fails the script.
-cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++-14 \
+# -O1 -g1: the harnesses need the sanitizers and line tables, not -O2's compile time or full
+# debug information.
+cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++-14 \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" \
   -DCMAKE_CXX_FLAGS="-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer" \
   -DILC_BUILD_FUZZ=ON -DILC_BUILD_TESTS=OFF -DILC_BUILD_BENCHMARKS=OFF -DILC_BUILD_EXAMPLES=OFF -DILC_BUILD_ROBOT=OFF
 cmake --build build-fuzz -j"$jobs" --target fuzz_csv fuzz_job fuzz_store fuzz_npy
