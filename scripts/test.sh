@@ -8,10 +8,19 @@ cd "$(dirname "$0")/.."
 
 ./scripts/install-deps.sh
 jobs=$(nproc)
-# Ninja: the objects of a target compile while the libraries it links are still being built
-# (Make waits for each dependency target), which keeps both cores busy through the library.
+# Ninja for a new build directory: the objects of a target compile while the libraries it links
+# are still being built (Make waits for each dependency target), which keeps both cores busy
+# through the library. A directory configured before (by scripts/run.sh, or by hand as in the
+# README) keeps its generator: CMake refuses to change it.
+configure() {
+  local dir=$1
+  shift
+  local generator=()
+  [ -f "$dir/CMakeCache.txt" ] || generator=(-G Ninja)
+  cmake -S . -B "$dir" "${generator[@]}" "$@"
+}
 
-cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DILC_WERROR=ON
+configure build -DCMAKE_BUILD_TYPE=Release -DILC_WERROR=ON
 cmake --build build -j"$jobs"
 ctest --test-dir build --output-on-failure -j"$jobs"
 # --- Python (issue 12): ctest ran the pytest suite as python_tests; fail if the bindings were
@@ -24,7 +33,7 @@ fi
 
 # -g1: line tables only, enough for the sanitizers' file:line stack traces, and a lighter
 # compile and link than full debug information.
-cmake -S . -B build-sanitize -G Ninja -DCMAKE_BUILD_TYPE=Debug -DILC_WERROR=ON -DILC_SANITIZE=ON \
+configure build-sanitize -DCMAKE_BUILD_TYPE=Debug -DILC_WERROR=ON -DILC_SANITIZE=ON \
   -DILC_BUILD_BENCHMARKS=OFF -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g1"
 cmake --build build-sanitize -j"$jobs"
 # -LE install: the find-package test builds its own, unsanitised copy of the library from
@@ -38,7 +47,7 @@ ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:ha
 # (default 60) from the seed corpus in fuzz/corpus/, the four at once. A crash fails the script.
 # -O1 -g1: the harnesses need the sanitizers and line tables, not -O2's compile time or full
 # debug information.
-cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++-14 \
+configure build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++-14 \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" \
   -DCMAKE_CXX_FLAGS="-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer" \
   -DILC_BUILD_FUZZ=ON -DILC_BUILD_TESTS=OFF -DILC_BUILD_BENCHMARKS=OFF -DILC_BUILD_EXAMPLES=OFF -DILC_BUILD_ROBOT=OFF
