@@ -43,7 +43,8 @@ if(ILC_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
   # Executables not position independent: a sanitized PIE carries 1.3 million relative
   # relocations (35 MB of instrumented globals) that the loader applies at every start, and the
-  # tests start the sanitized ilc hundreds of times (`ilc --version`: 0.23 s as PIE, 0.18 s not).
+  # tests start the sanitized ilc hundreds of times (10 `ilc --version`, back to back on a busy
+  # machine: 3.67 s not PIE, 4.15 s as PIE).
   add_link_options($<$<STREQUAL:$<TARGET_PROPERTY:TYPE>,EXECUTABLE>:-no-pie>)
 endif()
 
